@@ -1,0 +1,391 @@
+//! The tiled log-odds occupancy grid: unbounded, growing as the robot explores, with tiles shared
+//! copy-on-write between particles.
+
+use crate::cell::{Cell, CellGeometry};
+use crate::tile::{TILE_SHIFT, TILE_SIDE, Tile, TilePool};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Configuration of an occupancy grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GridConfig {
+    /// Side length of a cell in metres (default 0.05).
+    pub resolution_m: f64,
+    /// A cell whose occupancy probability is above this is occupied (default 0.65, as map_server).
+    pub occupied_probability: f64,
+    /// A cell whose occupancy probability is below this is free (default 0.35).
+    pub free_probability: f64,
+    /// Lower clamp of a cell's log-odds (default -2.0, p = 0.12): a free cell can become a wall again
+    /// after a couple of hits.
+    pub min_log_odds: f64,
+    /// Upper clamp of a cell's log-odds (default 3.5, p = 0.97).
+    pub max_log_odds: f64,
+}
+
+impl Default for GridConfig {
+    fn default() -> Self {
+        Self {
+            resolution_m: 0.05,
+            occupied_probability: 0.65,
+            free_probability: 0.35,
+            min_log_odds: -2.0,
+            max_log_odds: 3.5,
+        }
+    }
+}
+
+/// The log-odds of a probability: `ln(p / (1 - p))`.
+pub fn log_odds(probability: f64) -> f64 {
+    (probability / (1.0 - probability)).ln()
+}
+
+/// The probability of a log-odds value: `1 - 1 / (1 + exp(l))` (report eq. 2).
+pub fn probability(log_odds: f64) -> f64 {
+    1.0 - 1.0 / (1.0 + log_odds.exp())
+}
+
+/// What the map believes about a cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum CellState {
+    /// Not observed enough to say (probability between the free and occupied thresholds).
+    Unknown,
+    /// Probability below the free threshold.
+    Free,
+    /// Probability above the occupied threshold.
+    Occupied,
+}
+
+/// An occupancy grid in log-odds form (report 2.4) stored in 16 x 16 tiles.
+///
+/// The tiles cover a rectangle of tile coordinates that grows on demand; cells outside it, or in a
+/// tile never written, read as unknown (log-odds 0). Cloning a grid (or [`assign_from`]) shares all
+/// tiles; the first write to a shared tile copies just that tile.
+///
+/// [`assign_from`]: OccupancyGrid::assign_from
+#[derive(Clone)]
+pub struct OccupancyGrid {
+    geometry: CellGeometry,
+    occupied_above: f32,
+    free_below: f32,
+    min_log_odds: f32,
+    max_log_odds: f32,
+    /// Tile coordinates of `tiles[0]`.
+    tile_x0: i32,
+    tile_y0: i32,
+    /// Size of the tile rectangle in tiles.
+    tiles_w: i32,
+    tiles_h: i32,
+    tiles: Vec<Option<Arc<Tile>>>,
+}
+
+/// Tiles added on each side when the grid grows, so that growth is rare.
+const GROWTH_MARGIN_TILES: i32 = 4;
+
+impl OccupancyGrid {
+    /// An empty (all unknown) grid.
+    pub fn new(config: &GridConfig) -> Self {
+        Self {
+            geometry: CellGeometry::new(config.resolution_m),
+            occupied_above: log_odds(config.occupied_probability) as f32,
+            free_below: log_odds(config.free_probability) as f32,
+            min_log_odds: config.min_log_odds as f32,
+            max_log_odds: config.max_log_odds as f32,
+            tile_x0: 0,
+            tile_y0: 0,
+            tiles_w: 0,
+            tiles_h: 0,
+            tiles: Vec::new(),
+        }
+    }
+
+    /// The cell geometry (resolution and conversions).
+    pub fn geometry(&self) -> &CellGeometry {
+        &self.geometry
+    }
+
+    /// Log-odds above which a cell counts as occupied.
+    pub fn occupied_threshold_log_odds(&self) -> f32 {
+        self.occupied_above
+    }
+
+    #[inline]
+    fn slot_of(&self, cell: Cell) -> Option<(usize, usize)> {
+        let tx = (cell.ix >> TILE_SHIFT) - self.tile_x0;
+        let ty = (cell.iy >> TILE_SHIFT) - self.tile_y0;
+        if tx < 0 || ty < 0 || tx >= self.tiles_w || ty >= self.tiles_h {
+            return None;
+        }
+        let local =
+            ((cell.iy & (TILE_SIDE - 1)) * TILE_SIDE + (cell.ix & (TILE_SIDE - 1))) as usize;
+        Some(((ty * self.tiles_w + tx) as usize, local))
+    }
+
+    /// The log-odds of a cell (0 where nothing was ever written).
+    #[inline]
+    pub fn log_odds(&self, cell: Cell) -> f32 {
+        match self.slot_of(cell) {
+            Some((slot, local)) => match &self.tiles[slot] {
+                Some(tile) => tile.log_odds[local],
+                None => 0.0,
+            },
+            None => 0.0,
+        }
+    }
+
+    /// True when the cell's probability is above the occupied threshold.
+    #[inline]
+    pub fn is_occupied(&self, cell: Cell) -> bool {
+        self.log_odds(cell) > self.occupied_above
+    }
+
+    /// The state of a cell under the configured thresholds.
+    pub fn state(&self, cell: Cell) -> CellState {
+        let l = self.log_odds(cell);
+        if l > self.occupied_above {
+            CellState::Occupied
+        } else if l < self.free_below {
+            CellState::Free
+        } else {
+            CellState::Unknown
+        }
+    }
+
+    /// Makes sure the tile rectangle covers the cells from `min` to `max` (inclusive). This is the
+    /// only place the grid allocates, and only when the map grows.
+    pub fn reserve_cells(&mut self, min: Cell, max: Cell) {
+        let (tx_lo, ty_lo) = (min.ix >> TILE_SHIFT, min.iy >> TILE_SHIFT);
+        let (tx_hi, ty_hi) = (max.ix >> TILE_SHIFT, max.iy >> TILE_SHIFT);
+        let covered = self.tiles_w > 0
+            && tx_lo >= self.tile_x0
+            && ty_lo >= self.tile_y0
+            && tx_hi < self.tile_x0 + self.tiles_w
+            && ty_hi < self.tile_y0 + self.tiles_h;
+        if covered {
+            return;
+        }
+        let (mut nx0, mut ny0, mut nx1, mut ny1) = (
+            tx_lo - GROWTH_MARGIN_TILES,
+            ty_lo - GROWTH_MARGIN_TILES,
+            tx_hi + GROWTH_MARGIN_TILES + 1,
+            ty_hi + GROWTH_MARGIN_TILES + 1,
+        );
+        if self.tiles_w > 0 {
+            nx0 = nx0.min(self.tile_x0);
+            ny0 = ny0.min(self.tile_y0);
+            nx1 = nx1.max(self.tile_x0 + self.tiles_w);
+            ny1 = ny1.max(self.tile_y0 + self.tiles_h);
+        }
+        let (nw, nh) = (nx1 - nx0, ny1 - ny0);
+        let mut tiles = vec![None; (nw * nh) as usize];
+        for ty in 0..self.tiles_h {
+            for tx in 0..self.tiles_w {
+                let old = (ty * self.tiles_w + tx) as usize;
+                let new = ((ty + self.tile_y0 - ny0) * nw + (tx + self.tile_x0 - nx0)) as usize;
+                tiles[new] = self.tiles[old].take();
+            }
+        }
+        self.tiles = tiles;
+        self.tile_x0 = nx0;
+        self.tile_y0 = ny0;
+        self.tiles_w = nw;
+        self.tiles_h = nh;
+    }
+
+    /// Adds `delta` to a cell's log-odds, clamped to the configured range. The cell must lie inside
+    /// a rectangle given to [`reserve_cells`](Self::reserve_cells) (else the update is dropped and
+    /// `false` returned). A shared tile is copied first, from `pool` when it has a spare.
+    #[inline]
+    pub fn add_log_odds(&mut self, cell: Cell, delta: f32, pool: &TilePool) -> bool {
+        let Some((slot, local)) = self.slot_of(cell) else {
+            return false;
+        };
+        let entry = &mut self.tiles[slot];
+        let tile = match entry {
+            Some(tile) => tile,
+            None => entry.insert(pool.unknown()),
+        };
+        if Arc::get_mut(tile).is_none() {
+            *tile = pool.copy_of(tile);
+        }
+        let tile = Arc::get_mut(tile).expect("tile is unique after copy-on-write");
+        let v = &mut tile.log_odds[local];
+        *v = (*v + delta).clamp(self.min_log_odds, self.max_log_odds);
+        true
+    }
+
+    /// Sets a cell's log-odds directly (clamped), growing the grid if needed. For building maps by
+    /// hand in tests and for importing; the filter uses [`add_log_odds`](Self::add_log_odds).
+    pub fn set_log_odds(&mut self, cell: Cell, value: f32, pool: &TilePool) {
+        self.reserve_cells(cell, cell);
+        let current = self.log_odds(cell);
+        self.add_log_odds(cell, value - current, pool);
+    }
+
+    /// Makes this grid a copy of `other` that shares all its tiles, handing this grid's own tiles to
+    /// `pool`. Reuses this grid's tile table, so it allocates only when `other` covers more tiles.
+    pub fn assign_from(&mut self, other: &OccupancyGrid, pool: &TilePool) {
+        self.release(pool);
+        self.geometry = other.geometry;
+        self.occupied_above = other.occupied_above;
+        self.free_below = other.free_below;
+        self.min_log_odds = other.min_log_odds;
+        self.max_log_odds = other.max_log_odds;
+        self.tile_x0 = other.tile_x0;
+        self.tile_y0 = other.tile_y0;
+        self.tiles_w = other.tiles_w;
+        self.tiles_h = other.tiles_h;
+        self.tiles.extend(other.tiles.iter().cloned());
+    }
+
+    /// Empties the grid (all unknown), handing its tiles to `pool`; keeps the tile table's memory.
+    pub fn release(&mut self, pool: &TilePool) {
+        for tile in self.tiles.drain(..).flatten() {
+            pool.recycle(tile);
+        }
+        self.tiles_w = 0;
+        self.tiles_h = 0;
+    }
+
+    /// The inclusive cell range covered by written tiles, or `None` for an empty grid.
+    pub fn written_bounds(&self) -> Option<(Cell, Cell)> {
+        let mut lo = (i32::MAX, i32::MAX);
+        let mut hi = (i32::MIN, i32::MIN);
+        for ty in 0..self.tiles_h {
+            for tx in 0..self.tiles_w {
+                if self.tiles[(ty * self.tiles_w + tx) as usize].is_some() {
+                    lo = (lo.0.min(tx), lo.1.min(ty));
+                    hi = (hi.0.max(tx), hi.1.max(ty));
+                }
+            }
+        }
+        if lo.0 == i32::MAX {
+            return None;
+        }
+        let min = Cell::new(
+            (lo.0 + self.tile_x0) << TILE_SHIFT,
+            (lo.1 + self.tile_y0) << TILE_SHIFT,
+        );
+        let max = Cell::new(
+            ((hi.0 + self.tile_x0 + 1) << TILE_SHIFT) - 1,
+            ((hi.1 + self.tile_y0 + 1) << TILE_SHIFT) - 1,
+        );
+        Some((min, max))
+    }
+
+    /// Number of tiles holding data.
+    pub fn tile_count(&self) -> usize {
+        self.tiles.iter().filter(|t| t.is_some()).count()
+    }
+
+    /// True when both grids hold the very same tile (not a copy) for this cell.
+    pub fn shares_tile_with(&self, other: &OccupancyGrid, cell: Cell) -> bool {
+        let a = self.slot_of(cell).and_then(|(s, _)| self.tiles[s].as_ref());
+        let b = other
+            .slot_of(cell)
+            .and_then(|(s, _)| other.tiles[s].as_ref());
+        matches!((a, b), (Some(a), Some(b)) if Arc::ptr_eq(a, b))
+    }
+
+    /// Pointers of the tiles in use, for measuring how much memory particles share.
+    pub fn tile_ptrs(&self) -> impl Iterator<Item = *const Tile> + '_ {
+        self.tiles.iter().flatten().map(Arc::as_ptr)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid() -> OccupancyGrid {
+        OccupancyGrid::new(&GridConfig::default())
+    }
+
+    #[test]
+    fn unknown_everywhere_at_first() {
+        let g = grid();
+        assert_eq!(g.log_odds(Cell::new(-100, 5)), 0.0);
+        assert_eq!(g.state(Cell::new(3, 3)), CellState::Unknown);
+        assert_eq!(g.written_bounds(), None);
+    }
+
+    #[test]
+    fn thresholds_and_clamp() {
+        let pool = TilePool::new(8);
+        let mut g = grid();
+        let c = Cell::new(-17, 40);
+        g.reserve_cells(c, c);
+        g.add_log_odds(c, 0.7, &pool);
+        assert_eq!(g.state(c), CellState::Occupied); // logit(0.65) = 0.619
+        g.add_log_odds(c, 100.0, &pool);
+        assert_eq!(g.log_odds(c), 3.5);
+        g.add_log_odds(c, -100.0, &pool);
+        assert_eq!(g.log_odds(c), -2.0);
+        assert_eq!(g.state(c), CellState::Free);
+        assert_eq!(g.state(Cell::new(-16, 40)), CellState::Unknown);
+    }
+
+    #[test]
+    fn growth_keeps_contents() {
+        let pool = TilePool::new(8);
+        let mut g = grid();
+        g.set_log_odds(Cell::new(0, 0), 1.0, &pool);
+        g.set_log_odds(Cell::new(500, -300), -1.0, &pool);
+        g.set_log_odds(Cell::new(-900, 700), 2.0, &pool);
+        assert_eq!(g.log_odds(Cell::new(0, 0)), 1.0);
+        assert_eq!(g.log_odds(Cell::new(500, -300)), -1.0);
+        assert_eq!(g.log_odds(Cell::new(-900, 700)), 2.0);
+        assert_eq!(g.tile_count(), 3);
+        let (lo, hi) = g.written_bounds().unwrap();
+        assert!(lo.ix <= -900 && lo.iy <= -300 && hi.ix >= 500 && hi.iy >= 700);
+    }
+
+    #[test]
+    fn copy_on_write_isolates_particles() {
+        let pool = TilePool::new(8);
+        let mut a = grid();
+        let near = Cell::new(1, 1);
+        let far = Cell::new(100, 100);
+        a.set_log_odds(near, 1.0, &pool);
+        a.set_log_odds(far, 1.0, &pool);
+        let mut b = grid();
+        b.assign_from(&a, &pool);
+        assert!(a.shares_tile_with(&b, near) && a.shares_tile_with(&b, far));
+
+        b.add_log_odds(near, 1.0, &pool);
+        // b's write copied only the tile it touched; a is unchanged.
+        assert_eq!(a.log_odds(near), 1.0);
+        assert_eq!(b.log_odds(near), 2.0);
+        assert!(!a.shares_tile_with(&b, near));
+        assert!(a.shares_tile_with(&b, far));
+        // Other cells of the copied tile came along.
+        a.add_log_odds(Cell::new(2, 2), 0.5, &pool);
+        assert_eq!(b.log_odds(Cell::new(2, 2)), 0.0);
+    }
+
+    #[test]
+    fn released_unique_tiles_are_recycled() {
+        let pool = TilePool::new(8);
+        let mut a = grid();
+        a.set_log_odds(Cell::new(0, 0), 1.0, &pool);
+        a.set_log_odds(Cell::new(40, 0), 1.0, &pool);
+        let mut b = a.clone();
+        b.release(&pool);
+        assert_eq!(pool.len(), 0, "shared tiles must not enter the pool");
+        a.release(&pool);
+        assert_eq!(pool.len(), 2);
+        // A recycled tile comes back clean.
+        let mut c = grid();
+        c.set_log_odds(Cell::new(5, 5), 0.25, &pool);
+        assert_eq!(pool.len(), 1);
+        assert_eq!(c.log_odds(Cell::new(0, 0)), 0.0);
+        assert_eq!(c.log_odds(Cell::new(5, 5)), 0.25);
+    }
+
+    #[test]
+    fn probability_and_log_odds_are_inverse() {
+        for p in [0.1, 0.35, 0.5, 0.65, 0.9] {
+            assert!((probability(log_odds(p)) - p).abs() < 1e-12);
+        }
+    }
+}
