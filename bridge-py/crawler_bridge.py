@@ -396,8 +396,10 @@ def open_serial(path, baud, backend="auto"):
 
 def _exc_text(exc):
     """Short text for an exception: strerror when present, else str()."""
-    text = getattr(exc, "strerror", None) or str(exc) or exc.__class__.__name__
-    return text
+    text = getattr(exc, "strerror", None)
+    if not text and len(getattr(exc, "args", ())) == 2 and isinstance(exc.args[1], str):
+        text = exc.args[1]  # termios.error / select.error: (errno, message)
+    return text or str(exc) or exc.__class__.__name__
 
 
 def _select_retry(r, w, x, timeout):
@@ -522,10 +524,12 @@ class Bridge(object):
             return
         if self.port is not None and self.port.fileno() in readable:
             self.handle_serial_readable()
-        if self.listener in readable:
-            self.handle_accept()
+        # The client first: a client that disconnected and reconnected at once must
+        # not be refused as "busy" by its own stale connection.
         if self.client is not None and self.client in readable:
             self.handle_client_readable()
+        if self.listener in readable:
+            self.handle_accept()
         if self.pending_deadline is not None and _now() >= self.pending_deadline:
             self.handle_reply_timeout()
         if self.port is None and _now() >= self.reopen_at:
