@@ -336,9 +336,10 @@ class PySerialSerial(object):
         """Open ``path`` with pyserial at ``baud`` 8N1, non-blocking; raises SerialError."""
         self.path = path
         try:
+            # writeTimeout is the spelling both pyserial 2.x and 3.x accept.
             self.ser = _pyserial.Serial(port=path, baudrate=baud, bytesize=8, parity="N",
                                         stopbits=1, timeout=0, xonxoff=False,
-                                        rtscts=False)
+                                        rtscts=False, writeTimeout=DEFAULT_TIMEOUT_S)
         except Exception as exc:  # SerialException, ValueError, OSError
             self.ser = None
             raise SerialError("cannot open %s: %s" % (path, _exc_text(exc)))
@@ -355,11 +356,7 @@ class PySerialSerial(object):
             raise SerialError("read failed: %s" % _exc_text(exc))
 
     def write_all(self, data, deadline):
-        """Write all of ``data``; pyserial blocks within its own write timeout."""
-        try:
-            self.ser.write_timeout = max(0.01, deadline - _now())
-        except Exception:
-            pass
+        """Write all of ``data``; pyserial blocks at most its write timeout (1 s)."""
         try:
             self.ser.write(data)
         except Exception as exc:

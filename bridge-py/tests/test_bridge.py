@@ -151,10 +151,10 @@ class Pty(object):
 class BridgeProcess(object):
     """The bridge running as a subprocess; collects stderr lines, knows its port."""
 
-    def __init__(self, serial_path, extra_args=(), python=None, env=None):
+    def __init__(self, serial_path, extra_args=(), python=None, env=None, backend="termios"):
         cmd = [python or sys.executable, BRIDGE, "--serial", serial_path,
                "--listen", "127.0.0.1:0", "--timeout-s", str(REPLY_TIMEOUT_S),
-               "--log-level", "debug", "--serial-backend", "termios"] + list(extra_args)
+               "--log-level", "debug", "--serial-backend", backend] + list(extra_args)
         self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                      stderr=subprocess.PIPE, env=env)
         self.lines = []
@@ -436,6 +436,25 @@ def test_serial_missing_at_startup(start_bridge, pty, tmp_path):
     assert reply.startswith(b"ERR 7 serial error port not open"), reply
     os.symlink(os.ttyname(pty.slave), link)
     wait_for(lambda: c.request(b"PING") == b"PONG", what="port to appear")
+
+
+@pytest.mark.skipif(cb._pyserial is None, reason="pyserial not installed")
+def test_pyserial_backend(start_bridge, pty):
+    b = start_bridge(backend="pyserial")
+    b.wait_log(r"serial: opened .*PySerialSerial")
+    c = b.connect()
+    assert c.request(b"PING") == b"PONG"
+    assert c.request(b"SPLIT") == b"PONG"
+    assert c.request(b"GARBAGE") == b"ERR 4 bad bytes in reply"
+    assert c.request(b"SLOW 3") == b"ERR 5 timeout no reply from microcontroller"
+    assert pty.mcu.late_sent.wait(WAIT_S)
+    b.wait_log(r"discarding .*LATE 3", what="late reply to be discarded")
+    assert c.request(b"ECHO x") == b"x"
+    assert c.request(b"VANISH").startswith(b"ERR 7 serial error ")
+    os.close(pty.slave)
+    pty.slave = None
+    pty.attach()
+    wait_for(lambda: c.request(b"PING") == b"PONG", what="bridge to reopen the port")
 
 
 # --------------------------------------------------------------------------- shutdown
