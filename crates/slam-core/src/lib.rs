@@ -11,21 +11,37 @@
 //! - geometry: [`angle`], [`pose`], [`cell`];
 //! - inputs: [`motion`] (the body-frame command), [`sensors`] (sonar and IMU readings, mounts);
 //! - maps: [`tile`], [`occupancy_grid`], [`inverse_sonar`], [`map_export`];
-//! - models: [`motion_model`], [`imu_fusion`], [`raycast`], [`beam_model`], [`likelihood_field`];
+//! - models: [`motion_model`], [`imu_fusion`], [`raycast`], [`beam_model`], [`likelihood_field`],
+//!   [`sensor_model`];
 //! - the filter: [`resampling`], [`estimate`], [`particle_filter`], seeded streams in [`rng`];
 //! - evaluation: [`metrics`].
 #![deny(missing_docs)]
 
 pub mod angle;
+pub mod beam_model;
 pub mod cell;
+pub mod estimate;
+pub mod imu_fusion;
+pub mod inverse_sonar;
+pub mod likelihood_field;
+pub mod map_export;
+pub mod metrics;
 pub mod motion;
+pub mod motion_model;
 pub mod occupancy_grid;
+pub mod particle_filter;
 pub mod pose;
+pub mod raycast;
+pub mod resampling;
+pub mod rng;
+pub mod sensor_model;
 pub mod sensors;
 pub mod tile;
 
 pub use cell::{Cell, CellGeometry};
 pub use motion::MotionCommand;
 pub use occupancy_grid::{CellState, GridConfig, OccupancyGrid};
+pub use particle_filter::{ConfigError, FilterConfig, Particle, ParticleFilter, StepSummary};
 pub use pose::Pose2;
+pub use sensor_model::SensorModelKind;
 pub use sensors::{CrawlerGeometry, ImuReading, SonarMount, SonarReading};

@@ -1,0 +1,367 @@
+//! The grid-based Rao-Blackwellized particle filter: every particle carries a pose and its own map.
+
+use crate::beam_model::{BeamModel, BeamModelConfig};
+use crate::estimate::{PoseEstimate, estimate_pose};
+use crate::imu_fusion::{ImuFusion, ImuFusionConfig};
+use crate::inverse_sonar::{InverseSonarConfig, InverseSonarModel};
+use crate::likelihood_field::{LikelihoodField, LikelihoodFieldConfig};
+use crate::motion::MotionCommand;
+use crate::motion_model::{MotionModel, MotionNoiseConfig};
+use crate::occupancy_grid::{GridConfig, OccupancyGrid};
+use crate::pose::Pose2;
+use crate::resampling::{ResamplingConfig, effective_sample_size, resample};
+use crate::rng::{RESAMPLING_STREAM, stream_rng};
+use crate::sensor_model::{SensorModel, SensorModelKind};
+use crate::sensors::{CrawlerGeometry, ImuReading, SonarReading};
+use crate::tile::TilePool;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Everything that defines a filter. TOML sections mirror the fields.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FilterConfig {
+    /// Number of particles (default 100).
+    pub particles: usize,
+    /// Measurement model (default likelihood field).
+    pub model: SensorModelKind,
+    /// Beam model parameters.
+    pub beam: BeamModelConfig,
+    /// Likelihood-field parameters.
+    pub likelihood_field: LikelihoodFieldConfig,
+    /// Inverse sonar model for the map updates.
+    pub inverse_sonar: InverseSonarConfig,
+    /// Each particle's grid.
+    pub grid: GridConfig,
+    /// Motion noise of the prediction.
+    pub motion: MotionNoiseConfig,
+    /// IMU fusion.
+    pub imu: ImuFusionConfig,
+    /// Resampling.
+    pub resampling: ResamplingConfig,
+}
+
+impl Default for FilterConfig {
+    fn default() -> Self {
+        Self {
+            particles: 100,
+            model: SensorModelKind::LikelihoodField,
+            beam: BeamModelConfig::default(),
+            likelihood_field: LikelihoodFieldConfig::default(),
+            inverse_sonar: InverseSonarConfig::default(),
+            grid: GridConfig::default(),
+            motion: MotionNoiseConfig::default(),
+            imu: ImuFusionConfig::default(),
+            resampling: ResamplingConfig::default(),
+        }
+    }
+}
+
+/// A filter configuration that cannot work.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// A parameter is outside its valid range.
+    #[error("invalid filter parameter `{name}` = {value}: {reason}")]
+    Invalid {
+        /// Dotted name of the parameter, as in the TOML file.
+        name: &'static str,
+        /// The offending value.
+        value: String,
+        /// What it must be.
+        reason: &'static str,
+    },
+}
+
+impl FilterConfig {
+    /// Checks every parameter's range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        fn check(ok: bool, name: &'static str, value: impl ToString, reason: &'static str) -> Result<(), ConfigError> {
+            if ok { Ok(()) } else { Err(ConfigError::Invalid { name, value: value.to_string(), reason }) }
+        }
+        let pos = |x: f64| x > 0.0 && x.is_finite();
+        let nonneg = |x: f64| x >= 0.0 && x.is_finite();
+        check(self.particles >= 1, "particles", self.particles, "must be at least 1")?;
+        check(self.particles <= 1_000_000, "particles", self.particles, "must be at most 1000000")?;
+        let g = &self.grid;
+        check(pos(g.resolution_m), "grid.resolution_m", g.resolution_m, "must be positive")?;
+        check(
+            0.0 < g.free_probability && g.free_probability <= 0.5,
+            "grid.free_probability",
+            g.free_probability,
+            "must be in (0, 0.5]",
+        )?;
+        check(
+            0.5 <= g.occupied_probability && g.occupied_probability < 1.0,
+            "grid.occupied_probability",
+            g.occupied_probability,
+            "must be in [0.5, 1)",
+        )?;
+        check(g.min_log_odds < 0.0, "grid.min_log_odds", g.min_log_odds, "must be negative")?;
+        check(g.max_log_odds > 0.0, "grid.max_log_odds", g.max_log_odds, "must be positive")?;
+        let b = &self.beam;
+        for (n, v) in [("beam.z_hit", b.z_hit), ("beam.z_short", b.z_short), ("beam.z_max", b.z_max), ("beam.z_rand", b.z_rand)] {
+            check(nonneg(v), n, v, "must be non-negative")?;
+        }
+        check(b.z_hit + b.z_short + b.z_max + b.z_rand > 0.0, "beam.z_hit", b.z_hit, "mixture weights must not all be zero")?;
+        check(b.z_rand > 0.0 || b.z_hit > 0.0, "beam.z_rand", b.z_rand, "z_hit or z_rand must be positive")?;
+        check(pos(b.sigma_hit_m), "beam.sigma_hit_m", b.sigma_hit_m, "must be positive")?;
+        check(pos(b.lambda_short_per_m), "beam.lambda_short_per_m", b.lambda_short_per_m, "must be positive")?;
+        check(b.rays >= 1 && b.rays <= 64, "beam.rays", b.rays, "must be 1..=64")?;
+        let l = &self.likelihood_field;
+        check(nonneg(l.z_hit) && nonneg(l.z_rand), "likelihood_field.z_hit", l.z_hit, "weights must be non-negative")?;
+        check(l.z_rand > 0.0, "likelihood_field.z_rand", l.z_rand, "must be positive (else log-likelihoods are -inf)")?;
+        check(pos(l.sigma_hit_m), "likelihood_field.sigma_hit_m", l.sigma_hit_m, "must be positive")?;
+        check(pos(l.search_radius_m), "likelihood_field.search_radius_m", l.search_radius_m, "must be positive")?;
+        check(
+            l.search_radius_m / g.resolution_m <= 64.0,
+            "likelihood_field.search_radius_m",
+            l.search_radius_m,
+            "must be at most 64 cells",
+        )?;
+        check(l.arc_points >= 1 && l.arc_points <= 16, "likelihood_field.arc_points", l.arc_points, "must be 1..=16")?;
+        let s = &self.inverse_sonar;
+        check(s.occupied_log_odds > 0.0, "inverse_sonar.occupied_log_odds", s.occupied_log_odds, "must be positive")?;
+        check(s.free_log_odds < 0.0, "inverse_sonar.free_log_odds", s.free_log_odds, "must be negative")?;
+        check(pos(s.obstacle_depth_m), "inverse_sonar.obstacle_depth_m", s.obstacle_depth_m, "must be positive")?;
+        check((0.0..=1.0).contains(&s.free_cone_fraction), "inverse_sonar.free_cone_fraction", s.free_cone_fraction, "must be in [0, 1]")?;
+        check(nonneg(s.no_echo_clear_m), "inverse_sonar.no_echo_clear_m", s.no_echo_clear_m, "must be non-negative")?;
+        let m = &self.motion;
+        for (n, v) in [
+            ("motion.translation_sigma_per_m", m.translation_sigma_per_m),
+            ("motion.translation_sigma_floor_m", m.translation_sigma_floor_m),
+            ("motion.yaw_sigma_per_rad", m.yaw_sigma_per_rad),
+            ("motion.yaw_sigma_per_m", m.yaw_sigma_per_m),
+            ("motion.yaw_sigma_floor_rad", m.yaw_sigma_floor_rad),
+        ] {
+            check(nonneg(v), n, v, "must be non-negative")?;
+        }
+        check(nonneg(self.imu.yaw_sigma_rad), "imu.yaw_sigma_rad", self.imu.yaw_sigma_rad, "must be non-negative")?;
+        let r = self.resampling.neff_threshold_fraction;
+        check((0.0..=1.0).contains(&r), "resampling.neff_threshold_fraction", r, "must be in [0, 1]")?;
+        Ok(())
+    }
+}
+
+/// One hypothesis: a pose, its (log) weight and its own map.
+#[derive(Clone)]
+pub struct Particle {
+    /// The hypothesised pose, `world_from_robot`.
+    pub pose: Pose2,
+    /// Normalized log weight (the weights of all particles sum to one).
+    pub log_weight: f64,
+    /// This particle's occupancy grid.
+    pub map: OccupancyGrid,
+}
+
+/// What one step did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepSummary {
+    /// The estimate after weighting (before resampling).
+    pub estimate: PoseEstimate,
+    /// The effective sample size after weighting.
+    pub n_eff: f64,
+    /// Whether the step resampled.
+    pub resampled: bool,
+    /// Index of the particle with the highest weight (after resampling: a copy of it).
+    pub best_index: usize,
+}
+
+/// The particle filter. See [`ParticleFilter::step`].
+pub struct ParticleFilter {
+    config: FilterConfig,
+    geometry: CrawlerGeometry,
+    seed: u64,
+    step: u64,
+    particles: Vec<Particle>,
+    /// The other half of the resampling double buffer; its maps are kept empty between steps.
+    spare: Vec<Particle>,
+    weights: Vec<f64>,
+    cumulative: Vec<f64>,
+    indices: Vec<usize>,
+    pool: TilePool,
+    motion: MotionModel,
+    imu: ImuFusion,
+    sensor_model: SensorModel,
+    inverse_sonar: InverseSonarModel,
+    last: Option<StepSummary>,
+}
+
+impl ParticleFilter {
+    /// A filter with all particles at `start` (the true start pose, by convention: the map frame is
+    /// where the robot starts), empty maps, and equal weights.
+    pub fn new(config: FilterConfig, geometry: CrawlerGeometry, start: Pose2, seed: u64) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let n = config.particles;
+        let max_range_m = geometry.sonars.iter().map(|s| s.max_range_m).fold(0.0, f64::max).max(1e-3);
+        let sensor_model = match config.model {
+            SensorModelKind::LikelihoodField => SensorModel::LikelihoodField(LikelihoodField::new(
+                &config.likelihood_field,
+                config.grid.resolution_m,
+                max_range_m,
+            )),
+            SensorModelKind::Beam => SensorModel::Beam(BeamModel::new(&config.beam)),
+        };
+        let particle = Particle { pose: start, log_weight: -(n as f64).ln(), map: OccupancyGrid::new(&config.grid) };
+        Ok(Self {
+            motion: MotionModel::new(&config.motion),
+            imu: ImuFusion::new(&config.imu),
+            inverse_sonar: InverseSonarModel::new(&config.inverse_sonar),
+            sensor_model,
+            particles: vec![particle.clone(); n],
+            spare: vec![particle; n],
+            weights: vec![1.0 / n as f64; n],
+            cumulative: Vec::with_capacity(n),
+            indices: Vec::with_capacity(n),
+            // Room for the tiles that resampling frees and copy-on-write needs right after.
+            pool: TilePool::new(64 * n + 4096),
+            config,
+            geometry,
+            seed,
+            step: 0,
+            last: None,
+        })
+    }
+
+    /// One filter step (report 2.5): predict with the motion model (rotation from the IMU when fused),
+    /// weight with the sensor model, resample when N_eff is low, then update every particle's map.
+    pub fn step(&mut self, motion: &MotionCommand, imu: &[ImuReading], sonar: &[SonarReading]) -> StepSummary {
+        self.step += 1;
+        let rotation = self.imu.rotation(imu);
+        self.predict(motion, rotation);
+        self.weight(sonar);
+        let (estimate, n_eff, best) = self.summarize();
+        let resampled = self.resample_if_needed(n_eff);
+        let best_index = if resampled { self.indices.iter().position(|&i| i == best).unwrap_or(0) } else { best };
+        self.update_maps(sonar);
+        let summary = StepSummary { estimate, n_eff, resampled, best_index };
+        self.last = Some(summary);
+        summary
+    }
+
+    /// Integrates the scan taken at the start pose, before the first move, into every map, and
+    /// takes the IMU's reference yaw.
+    pub fn integrate_first_scan(&mut self, imu: &[ImuReading], sonar: &[SonarReading]) {
+        self.imu.observe_reference(imu);
+        self.update_maps(sonar);
+    }
+
+    fn predict(&mut self, motion: &MotionCommand, rotation: Option<(f64, f64)>) {
+        let (model, seed, step) = (&self.motion, self.seed, self.step);
+        self.particles.par_iter_mut().enumerate().for_each(|(i, p)| {
+            let mut rng = stream_rng(seed, i as u64, step);
+            p.pose = model.sample(&p.pose, motion, rotation, &mut rng);
+        });
+    }
+
+    fn weight(&mut self, sonar: &[SonarReading]) {
+        let (model, mounts) = (&self.sensor_model, &self.geometry.sonars);
+        self.particles.par_iter_mut().for_each(|p| {
+            p.log_weight += model.scan_log_likelihood(&p.map, &p.pose, mounts, sonar);
+        });
+        // Normalize with log-sum-exp, serially and in index order (deterministic).
+        let max = self.particles.iter().map(|p| p.log_weight).fold(f64::NEG_INFINITY, f64::max);
+        let sum: f64 = self.particles.iter().map(|p| (p.log_weight - max).exp()).sum();
+        let log_norm = max + sum.ln();
+        for (p, w) in self.particles.iter_mut().zip(&mut self.weights) {
+            p.log_weight -= log_norm;
+            *w = p.log_weight.exp();
+        }
+    }
+
+    fn summarize(&self) -> (PoseEstimate, f64, usize) {
+        let estimate = estimate_pose(self.particles.iter().map(|p| &p.pose), &self.weights);
+        let best = self
+            .weights
+            .iter()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |acc, (i, &w)| if w > acc.1 { (i, w) } else { acc })
+            .0;
+        (estimate, effective_sample_size(&self.weights), best)
+    }
+
+    fn resample_if_needed(&mut self, n_eff: f64) -> bool {
+        let n = self.particles.len();
+        if n_eff >= self.config.resampling.neff_threshold_fraction * n as f64 {
+            return false;
+        }
+        let mut rng = stream_rng(self.seed, RESAMPLING_STREAM, self.step);
+        resample(self.config.resampling.scheme, &self.weights, &mut self.cumulative, &mut self.indices, &mut rng);
+        let (old, pool, log_w) = (&self.particles, &self.pool, -(n as f64).ln());
+        self.spare.par_iter_mut().zip(self.indices.par_iter()).for_each(|(dst, &src)| {
+            dst.pose = old[src].pose;
+            dst.log_weight = log_w;
+            dst.map.assign_from(&old[src].map, pool);
+        });
+        std::mem::swap(&mut self.particles, &mut self.spare);
+        // The old generation's maps let go of their tiles, so that the survivors' tiles are unique
+        // again wherever no sibling shares them.
+        self.spare.par_iter_mut().for_each(|p| p.map.release(pool));
+        self.weights.fill(1.0 / n as f64);
+        true
+    }
+
+    fn update_maps(&mut self, sonar: &[SonarReading]) {
+        let (model, mounts, pool) = (&self.inverse_sonar, &self.geometry.sonars, &self.pool);
+        self.particles.par_iter_mut().for_each(|p| {
+            for (mount, &reading) in mounts.iter().zip(sonar) {
+                let world_from_sensor = p.pose.compose(&mount.robot_from_sensor);
+                model.integrate(&mut p.map, &world_from_sensor, mount, reading, pool);
+            }
+        });
+    }
+
+    /// The particles.
+    pub fn particles(&self) -> &[Particle] {
+        &self.particles
+    }
+
+    /// Normalized weights, one per particle.
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+
+    /// The summary of the last step, if any.
+    pub fn last_step(&self) -> Option<&StepSummary> {
+        self.last.as_ref()
+    }
+
+    /// The current estimate (equal to the last step's; the start pose before the first step).
+    pub fn estimate(&self) -> PoseEstimate {
+        estimate_pose(self.particles.iter().map(|p| &p.pose), &self.weights)
+    }
+
+    /// The particle with the highest weight (the last step's best), for its map.
+    pub fn best_particle(&self) -> &Particle {
+        &self.particles[self.last.map_or(0, |s| s.best_index)]
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &FilterConfig {
+        &self.config
+    }
+
+    /// The robot geometry the filter assumes.
+    pub fn geometry(&self) -> &CrawlerGeometry {
+        &self.geometry
+    }
+
+    /// Steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// Spare tiles in the recycling pool right now.
+    pub fn spare_tiles(&self) -> usize {
+        self.pool.len()
+    }
+
+    /// Distinct tiles held by all particles, and the tiles they would hold without sharing: how
+    /// much copy-on-write saves.
+    pub fn tile_sharing(&self) -> (usize, usize) {
+        let mut ptrs: Vec<*const crate::tile::Tile> = self.particles.iter().flat_map(|p| p.map.tile_ptrs()).collect();
+        let total = ptrs.len();
+        ptrs.sort_unstable();
+        ptrs.dedup();
+        (ptrs.len(), total)
+    }
+}

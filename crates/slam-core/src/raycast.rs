@@ -1,0 +1,139 @@
+//! Exact grid traversal (Amanatides & Woo 1987) to the first occupied cell along a ray.
+//!
+//! Written by hand because it is the beam model's hot path: it visits every cell the ray crosses,
+//! exactly once and in order, with two comparisons and one addition per cell.
+
+use crate::cell::{Cell, CellGeometry};
+use crate::occupancy_grid::OccupancyGrid;
+
+/// Anything a ray can be cast through: answers "is this cell an obstacle?".
+pub trait OccupancyLookup {
+    /// The grid's cell geometry.
+    fn cell_geometry(&self) -> &CellGeometry;
+    /// True when the cell stops a ray.
+    fn blocks_ray(&self, cell: Cell) -> bool;
+}
+
+impl OccupancyLookup for OccupancyGrid {
+    #[inline]
+    fn cell_geometry(&self) -> &CellGeometry {
+        self.geometry()
+    }
+    #[inline]
+    fn blocks_ray(&self, cell: Cell) -> bool {
+        self.is_occupied(cell)
+    }
+}
+
+/// The distance in metres from (x, y) along `angle_rad` to where the ray enters the first blocking
+/// cell, or `max_range_m` when there is none within range. A start inside a blocking cell gives 0.
+#[inline]
+pub fn cast_ray<G: OccupancyLookup + ?Sized>(
+    grid: &G,
+    x_m: f64,
+    y_m: f64,
+    angle_rad: f64,
+    max_range_m: f64,
+) -> f64 {
+    let geometry = grid.cell_geometry();
+    let res = geometry.resolution_m();
+    let mut cell = geometry.cell_of(x_m, y_m);
+    if grid.blocks_ray(cell) {
+        return 0.0;
+    }
+    let (dir_y, dir_x) = angle_rad.sin_cos();
+    let step_x: i32 = if dir_x > 0.0 { 1 } else { -1 };
+    let step_y: i32 = if dir_y > 0.0 { 1 } else { -1 };
+    // Ray parameter t (metres along the ray) at which the next vertical / horizontal cell boundary
+    // is crossed, and how much t grows per cell.
+    let next_boundary = |c: i32, step: i32| (c + i32::from(step > 0)) as f64 * res;
+    let (mut t_max_x, t_delta_x) = if dir_x.abs() < 1e-12 {
+        (f64::INFINITY, f64::INFINITY)
+    } else {
+        ((next_boundary(cell.ix, step_x) - x_m) / dir_x, res / dir_x.abs())
+    };
+    let (mut t_max_y, t_delta_y) = if dir_y.abs() < 1e-12 {
+        (f64::INFINITY, f64::INFINITY)
+    } else {
+        ((next_boundary(cell.iy, step_y) - y_m) / dir_y, res / dir_y.abs())
+    };
+    loop {
+        let t = if t_max_x < t_max_y {
+            cell.ix += step_x;
+            let t = t_max_x;
+            t_max_x += t_delta_x;
+            t
+        } else {
+            cell.iy += step_y;
+            let t = t_max_y;
+            t_max_y += t_delta_y;
+            t
+        };
+        if t >= max_range_m {
+            return max_range_m;
+        }
+        if grid.blocks_ray(cell) {
+            return t.max(0.0);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use std::collections::HashSet;
+
+    /// A dense test grid: a set of blocked cells.
+    struct SetGrid(CellGeometry, HashSet<Cell>);
+    impl OccupancyLookup for SetGrid {
+        fn cell_geometry(&self) -> &CellGeometry {
+            &self.0
+        }
+        fn blocks_ray(&self, cell: Cell) -> bool {
+            self.1.contains(&cell)
+        }
+    }
+
+    fn wall_at_x(ix: i32) -> SetGrid {
+        SetGrid(CellGeometry::new(0.1), (-50..50).map(|iy| Cell::new(ix, iy)).collect())
+    }
+
+    #[test]
+    fn straight_and_diagonal_by_hand() {
+        let g = wall_at_x(10); // wall occupies x in [1.0, 1.1)
+        assert!((cast_ray(&g, 0.05, 0.05, 0.0, 4.0) - 0.95).abs() < 1e-9);
+        // At 60 degrees the ray reaches x = 1.0 after 0.95 / cos(60) = 1.9 m.
+        let d = cast_ray(&g, 0.05, 0.05, 60f64.to_radians(), 4.0);
+        assert!((d - 1.9).abs() < 1e-9, "{d}");
+        // Facing away: nothing within range.
+        assert_eq!(cast_ray(&g, 0.05, 0.05, std::f64::consts::PI, 4.0), 4.0);
+        assert_eq!(cast_ray(&g, 0.05, 0.05, 0.0, 0.5), 0.5);
+        // Starting inside the wall.
+        assert_eq!(cast_ray(&g, 1.05, 0.05, 0.0, 4.0), 0.0);
+    }
+
+    proptest! {
+        /// The traversal never skips a blocked cell: a wall of any direction at any distance is
+        /// found at the analytic distance.
+        #[test]
+        fn finds_vertical_walls_at_any_angle(x0 in 0.0f64..0.99, y0 in -1.0f64..1.0, a in -1.2f64..1.2, wall in 12i32..30) {
+            let g = wall_at_x(wall);
+            let expected = (wall as f64 * 0.1 - x0) / a.cos();
+            let d = cast_ray(&g, x0, y0, a, 100.0);
+            let hits_wall_rows = (y0 + expected * a.sin()).abs() < 4.9;
+            if hits_wall_rows {
+                prop_assert!((d - expected).abs() < 1e-6, "d {} expected {}", d, expected);
+            }
+        }
+
+        /// Symmetric: casting the same ray mirrored in y gives the same distance.
+        #[test]
+        fn mirror_symmetry(a in -1.0f64..1.0, y0 in 0.01f64..0.09) {
+            let g = wall_at_x(15);
+            let d1 = cast_ray(&g, 0.05, y0, a, 10.0);
+            let d2 = cast_ray(&g, 0.05, 0.1 - y0, -a, 10.0);
+            prop_assert!((d1 - d2).abs() < 1e-9);
+        }
+    }
+}
