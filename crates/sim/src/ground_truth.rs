@@ -9,7 +9,11 @@ impl World {
     /// first hit of some ray inside some sonar's cone within its maximum range (so visible and not
     /// occluded). This is the reference set for the map F1 metric. Cells outside the raster are
     /// left out.
-    pub fn wall_cells_sensed_along(&self, path: &[Pose2], geometry: &CrawlerGeometry) -> BTreeSet<Cell> {
+    pub fn wall_cells_sensed_along(
+        &self,
+        path: &[Pose2],
+        geometry: &CrawlerGeometry,
+    ) -> BTreeSet<Cell> {
         let mut out = BTreeSet::new();
         let b = self.bounds();
         for pose in path {
@@ -107,6 +111,9 @@ mod tests {
         let r = w.reachable_free_cells(&Pose2::default(), 0.08);
         // Centres at x = -0.85 .. 0.75 fit (0.1 from the border at -0.9 / 0.9 minus 0.08).
         assert_eq!(r.len(), 16 * 16);
-        assert!(w.reachable_free_cells(&Pose2::new(-0.95, 0.0, 0.0), 0.08).is_empty());
+        assert!(
+            w.reachable_free_cells(&Pose2::new(-0.95, 0.0, 0.0), 0.08)
+                .is_empty()
+        );
     }
 }

@@ -60,7 +60,10 @@ pub(crate) fn load_map_server(path: &Path) -> Result<World, SimError> {
         }
     })?;
     if !(y.resolution.is_finite() && y.resolution > 0.0) {
-        return Err(invalid(format!("resolution must be positive, got {}", y.resolution)));
+        return Err(invalid(format!(
+            "resolution must be positive, got {}",
+            y.resolution
+        )));
     }
     if !y.origin.iter().all(|v| v.is_finite()) {
         return Err(invalid("origin must be finite".into()));
@@ -68,7 +71,9 @@ pub(crate) fn load_map_server(path: &Path) -> Result<World, SimError> {
     if let Some(m) = &y.mode
         && !matches!(m.as_str(), "trinary" | "scale" | "raw")
     {
-        return Err(invalid(format!("unknown mode `{m}` (trinary, scale or raw)")));
+        return Err(invalid(format!(
+            "unknown mode `{m}` (trinary, scale or raw)"
+        )));
     }
     let image_path = path.parent().unwrap_or(Path::new(".")).join(&y.image);
     let img = image::ImageReader::open(&image_path)
@@ -110,7 +115,8 @@ pub(crate) fn load_map_server(path: &Path) -> Result<World, SimError> {
     let (s, c) = oyaw.sin_cos();
     // World bounds of the image's four corners.
     let (wm, hm) = (w_px as f64 * res, h_px as f64 * res);
-    let corners = [(0.0, 0.0), (wm, 0.0), (0.0, hm), (wm, hm)].map(|(u, v)| (ox + c * u - s * v, oy + s * u + c * v));
+    let corners = [(0.0, 0.0), (wm, 0.0), (0.0, hm), (wm, hm)]
+        .map(|(u, v)| (ox + c * u - s * v, oy + s * u + c * v));
     let xs = corners.map(|p| p.0);
     let ys = corners.map(|p| p.1);
     let fmin = |a: [f64; 4]| a.iter().copied().fold(f64::INFINITY, f64::min);
@@ -147,7 +153,9 @@ pub(crate) fn load_map_server(path: &Path) -> Result<World, SimError> {
     let [free, occ] = by_kind;
     world.set_kinds(free, CellKind::Free);
     world.set_kinds(occ, CellKind::Occupied);
-    world.name = path.file_stem().map_or("map".into(), |s| s.to_string_lossy().into_owned());
+    world.name = path
+        .file_stem()
+        .map_or("map".into(), |s| s.to_string_lossy().into_owned());
     world.source = WorldSource::MapServer;
     world.recommended_map_resolution_m = res;
     Ok(world)
@@ -200,7 +208,11 @@ mod tests {
         let d = scratch("negate");
         write_pgm(&d);
         let yaml = d.join("n.yaml");
-        std::fs::write(&yaml, "image: m.pgm\nresolution: 1.0\norigin: [0.0, 0.0, 0.0]\nnegate: 1\n").unwrap();
+        std::fs::write(
+            &yaml,
+            "image: m.pgm\nresolution: 1.0\norigin: [0.0, 0.0, 0.0]\nnegate: 1\n",
+        )
+        .unwrap();
         let w = load_map_server(&yaml).unwrap();
         // With negate, black (0) is free and near-white (254) occupied.
         assert_eq!(w.kind(Cell::new(0, 2)), CellKind::Free);
@@ -209,7 +221,11 @@ mod tests {
         std::fs::write(&yaml, "image: m.pgm\nresolution: 1.0\norigin: [0.0, 0.0]\n").unwrap();
         let e = load_map_server(&yaml).unwrap_err().to_string();
         assert!(e.contains("n.yaml:3:"), "{e}");
-        std::fs::write(&yaml, "image: missing.pgm\nresolution: 1.0\norigin: [0.0, 0.0, 0.0]\n").unwrap();
+        std::fs::write(
+            &yaml,
+            "image: missing.pgm\nresolution: 1.0\norigin: [0.0, 0.0, 0.0]\n",
+        )
+        .unwrap();
         let e = load_map_server(&yaml).unwrap_err().to_string();
         assert!(e.contains("missing.pgm"), "{e}");
         std::fs::remove_dir_all(&d).ok();

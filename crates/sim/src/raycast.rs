@@ -29,8 +29,16 @@ impl World {
         let t_for = |p: f64, d: f64, b: f64| if d == 0.0 { f64::INFINITY } else { (b - p) / d };
         let mut t_max_x = t_for(x_m, dx, next_boundary(cell.ix, step_x));
         let mut t_max_y = t_for(y_m, dy, next_boundary(cell.iy, step_y));
-        let t_dx = if dx == 0.0 { f64::INFINITY } else { res / dx.abs() };
-        let t_dy = if dy == 0.0 { f64::INFINITY } else { res / dy.abs() };
+        let t_dx = if dx == 0.0 {
+            f64::INFINITY
+        } else {
+            res / dx.abs()
+        };
+        let t_dy = if dy == 0.0 {
+            f64::INFINITY
+        } else {
+            res / dy.abs()
+        };
         loop {
             let t = if t_max_x < t_max_y {
                 cell.ix += step_x;

@@ -10,6 +10,8 @@ use slam_core::{Cell, CellGeometry};
 
 /// Smallest capsule radius used for walls of zero thickness, in metres.
 const MIN_RADIUS_M: f64 = 1e-6;
+/// Overlaps thinner than this (metres) are rounding noise (e.g. `0.3 / 0.1` is not 3), not contact.
+const EPS_M: f64 = 1e-9;
 
 /// A solid shape in the world frame (metres).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,9 +76,12 @@ impl Shape {
                 x_max_m,
                 y_max_m,
             } => (x_min_m, y_min_m, x_max_m, y_max_m),
-            Shape::Circle { x_m, y_m, radius_m } => {
-                (x_m - radius_m, y_m - radius_m, x_m + radius_m, y_m + radius_m)
-            }
+            Shape::Circle { x_m, y_m, radius_m } => (
+                x_m - radius_m,
+                y_m - radius_m,
+                x_m + radius_m,
+                y_m + radius_m,
+            ),
         }
     }
 
@@ -98,15 +103,22 @@ impl Shape {
                 thickness_m,
             } => {
                 let r = (0.5 * thickness_m).max(MIN_RADIUS_M);
-                sq.distance_to_segment(x0_m, y0_m, x1_m, y1_m) < r
+                sq.distance_to_segment(x0_m, y0_m, x1_m, y1_m) < r - EPS_M
             }
             Shape::Box {
                 x_min_m,
                 y_min_m,
                 x_max_m,
                 y_max_m,
-            } => x_min_m < sq.x1 && sq.x0 < x_max_m && y_min_m < sq.y1 && sq.y0 < y_max_m,
-            Shape::Circle { x_m, y_m, radius_m } => sq.distance_to_point(x_m, y_m) < radius_m,
+            } => {
+                x_min_m + EPS_M < sq.x1
+                    && sq.x0 < x_max_m - EPS_M
+                    && y_min_m + EPS_M < sq.y1
+                    && sq.y0 < y_max_m - EPS_M
+            }
+            Shape::Circle { x_m, y_m, radius_m } => {
+                sq.distance_to_point(x_m, y_m) < radius_m - EPS_M
+            }
         }
     }
 
@@ -156,11 +168,7 @@ impl Shape {
                 x_max_m: x_max_m + dx,
                 y_max_m: y_max_m + dy,
             },
-            Shape::Circle { radius_m, .. } => Shape::Circle {
-                x_m,
-                y_m,
-                radius_m,
-            },
+            Shape::Circle { radius_m, .. } => Shape::Circle { x_m, y_m, radius_m },
         }
     }
 }
@@ -264,7 +272,10 @@ mod tests {
             thickness_m: 0.02,
         };
         let cells = sorted(s.cells(&g));
-        assert_eq!(cells, vec![Cell::new(0, 0), Cell::new(1, 0), Cell::new(2, 0)]);
+        assert_eq!(
+            cells,
+            vec![Cell::new(0, 0), Cell::new(1, 0), Cell::new(2, 0)]
+        );
     }
 
     #[test]
@@ -280,7 +291,12 @@ mod tests {
         let cells = sorted(s.cells(&g));
         assert_eq!(
             cells,
-            vec![Cell::new(0, -1), Cell::new(1, -1), Cell::new(0, 0), Cell::new(1, 0)]
+            vec![
+                Cell::new(0, -1),
+                Cell::new(0, 0),
+                Cell::new(1, -1),
+                Cell::new(1, 0)
+            ]
         );
     }
 
@@ -332,11 +348,11 @@ mod tests {
         assert_eq!(
             sorted(c.cells(&g)),
             vec![
-                Cell::new(0, -1),
                 Cell::new(-1, 0),
+                Cell::new(0, -1),
                 Cell::new(0, 0),
-                Cell::new(1, 0),
-                Cell::new(0, 1)
+                Cell::new(0, 1),
+                Cell::new(1, 0)
             ]
         );
     }

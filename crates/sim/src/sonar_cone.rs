@@ -26,7 +26,12 @@ pub fn cone_ray_offsets_rad(mount: &SonarMount, resolution_m: f64) -> impl Itera
 impl World {
     /// Every ray's first hit inside the cone of `mount` at `world_from_sensor` within its maximum
     /// range, passed to `visit`.
-    pub fn for_each_cone_hit(&self, world_from_sensor: &Pose2, mount: &SonarMount, mut visit: impl FnMut(RayHit)) {
+    pub fn for_each_cone_hit(
+        &self,
+        world_from_sensor: &Pose2,
+        mount: &SonarMount,
+        mut visit: impl FnMut(RayHit),
+    ) {
         for off in cone_ray_offsets_rad(mount, self.resolution_m()) {
             if let Some(h) = self.raycast(
                 world_from_sensor.x_m,
@@ -88,7 +93,10 @@ mod tests {
         // Outside the cone (at 9 degrees) it is not seen; the raster edge at 3 m is.
         w.set_kind(post, CellKind::Free);
         let b = 9f64.to_radians();
-        w.set_kind(w.geometry().cell_of(0.5 * b.cos(), 0.5 * b.sin()), CellKind::Occupied);
+        w.set_kind(
+            w.geometry().cell_of(0.5 * b.cos(), 0.5 * b.sin()),
+            CellKind::Occupied,
+        );
         let h = w.nearest_in_cone(&Pose2::default(), &m).unwrap();
         assert!(h.range_m > 2.9, "{h:?}");
     }

@@ -82,12 +82,18 @@ mod tests {
         );
         assert_eq!(w.start_pose(None, 0.08), Pose2::default());
         // Block the origin's neighbourhood: the start moves to the nearest cell where it fits.
-        w.set_kinds((-1..=1).flat_map(|ix| (-1..=1).map(move |iy| Cell::new(ix, iy))), CellKind::Occupied);
+        w.set_kinds(
+            (-1..=1).flat_map(|ix| (-1..=1).map(move |iy| Cell::new(ix, iy))),
+            CellKind::Occupied,
+        );
         let p = w.start_pose(None, 0.08);
         assert!(!w.disk_collides(p.x_m, p.y_m, 0.08));
         assert!(p.x_m.hypot(p.y_m) < 0.5, "{p:?}");
         w.start = Some(Pose2::new(0.5, 0.5, 1.0));
         assert_eq!(w.start_pose(None, 0.08), Pose2::new(0.5, 0.5, 1.0));
-        assert_eq!(w.start_pose(Some(Pose2::new(-0.5, 0.0, 0.0)), 0.08).x_m, -0.5);
+        assert_eq!(
+            w.start_pose(Some(Pose2::new(-0.5, 0.0, 0.0)), 0.08).x_m,
+            -0.5
+        );
     }
 }

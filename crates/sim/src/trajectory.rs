@@ -74,12 +74,20 @@ impl Trajectory {
                     return Err(err(line_no, col(1), "unexpected text after `}`".into()));
                 }
                 if stack.len() == 1 {
-                    return Err(err(line_no, col(0), "`}` without a matching `repeat`".into()));
+                    return Err(err(
+                        line_no,
+                        col(0),
+                        "`}` without a matching `repeat`".into(),
+                    ));
                 }
                 let (n, body, _) = stack.pop().unwrap_or_default();
                 let top = &mut stack.last_mut().expect("root block").1;
                 if top.len() + body.len().saturating_mul(n) > MAX_COMMANDS {
-                    return Err(err(line_no, col(0), format!("more than {MAX_COMMANDS} commands")));
+                    return Err(err(
+                        line_no,
+                        col(0),
+                        format!("more than {MAX_COMMANDS} commands"),
+                    ));
                 }
                 for _ in 0..n {
                     top.extend_from_slice(&body);
@@ -87,10 +95,7 @@ impl Trajectory {
                 continue;
             }
             // Optional repeat prefix: "Nx" or "N x".
-            let (count, first) = match repeat_prefix(&tokens) {
-                Some(p) => p,
-                None => (1, 0),
-            };
+            let (count, first) = repeat_prefix(&tokens).unwrap_or((1, 0));
             let nums = &tokens[first..];
             if nums.len() != 3 {
                 return Err(err(
@@ -112,14 +117,22 @@ impl Trajectory {
             }
             let top = &mut stack.last_mut().expect("root block").1;
             if top.len().saturating_add(count) > MAX_COMMANDS {
-                return Err(err(line_no, col(0), format!("more than {MAX_COMMANDS} commands")));
+                return Err(err(
+                    line_no,
+                    col(0),
+                    format!("more than {MAX_COMMANDS} commands"),
+                ));
             }
             let cmd = MotionCommand::new(v[0], v[1], v[2].to_radians());
             top.extend(std::iter::repeat_n(cmd, count));
         }
         if stack.len() > 1 {
             let line = stack.last().map_or(0, |b| b.2);
-            return Err(err(line, 1, "`repeat` block is never closed with `}`".into()));
+            return Err(err(
+                line,
+                1,
+                "`repeat` block is never closed with `}`".into(),
+            ));
         }
         let commands = stack.pop().map(|b| b.1).unwrap_or_default();
         Ok(Trajectory { commands })
@@ -145,7 +158,12 @@ impl Trajectory {
     pub fn to_text(&self) -> String {
         let mut s = String::from("# dx_m dy_m dyaw_deg\n");
         for c in &self.commands {
-            s.push_str(&format!("{} {} {}\n", c.dx_m, c.dy_m, c.dyaw_rad.to_degrees()));
+            s.push_str(&format!(
+                "{} {} {}\n",
+                c.dx_m,
+                c.dy_m,
+                c.dyaw_rad.to_degrees()
+            ));
         }
         s
     }
@@ -207,7 +225,10 @@ mod tests {
         let e = parse("0 0\n").unwrap_err().to_string();
         assert!(e.starts_with("t.traj:1:1: expected"), "{e}");
         let e = parse("\nrepeat 2 {\n0 0 0\n").unwrap_err().to_string();
-        assert!(e.starts_with("t.traj:2:1:") && e.contains("never closed"), "{e}");
+        assert!(
+            e.starts_with("t.traj:2:1:") && e.contains("never closed"),
+            "{e}"
+        );
         let e = parse("}\n").unwrap_err().to_string();
         assert!(e.starts_with("t.traj:1:1:"), "{e}");
         assert!(parse("99999999999x 0 0 0").is_err());

@@ -269,7 +269,10 @@ pub(crate) fn parse_world(
     for c in &spec.circles {
         let (span, v) = (c.span(), c.get_ref());
         if !finite(&[v.center_m[0], v.center_m[1], v.radius_m]) || v.radius_m <= 0.0 {
-            return Err(ctx.at(span, "a circle needs a finite centre and radius_m > 0".into()));
+            return Err(ctx.at(
+                span,
+                "a circle needs a finite centre and radius_m > 0".into(),
+            ));
         }
         walls.push(Shape::Circle {
             x_m: v.center_m[0],
@@ -326,7 +329,12 @@ pub(crate) fn parse_world(
     };
 
     // Bounds of everything, plus the margin.
-    let mut bb = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let mut bb = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
     let mut grow = |b: (f64, f64, f64, f64)| {
         bb = (bb.0.min(b.0), bb.1.min(b.1), bb.2.max(b.2), bb.3.max(b.3));
     };
@@ -363,7 +371,10 @@ pub(crate) fn parse_world(
     world.source = WorldSource::Native;
     world.start = start;
     world.recommended_map_resolution_m = spec.map_resolution_m.unwrap_or(res);
-    let cells: Vec<_> = walls.iter().flat_map(|s| s.cells(world.geometry())).collect();
+    let cells: Vec<_> = walls
+        .iter()
+        .flat_map(|s| s.cells(world.geometry()))
+        .collect();
     world.set_kinds(cells, CellKind::Occupied);
     for (id, shape, open) in doors {
         world.add_door(id, shape, open);
@@ -371,16 +382,26 @@ pub(crate) fn parse_world(
     for (id, shape) in movables {
         world.add_movable(id, shape);
     }
-    world.crawler = spec.crawler.as_ref().map(|c| crawler_geometry(c)).transpose().map_err(invalid)?;
+    world.crawler = spec
+        .crawler
+        .as_ref()
+        .map(crawler_geometry)
+        .transpose()
+        .map_err(invalid)?;
     world.trajectory = match (&spec.trajectory, &spec.trajectory_text) {
         (Some(_), Some(_)) => {
-            return Err(invalid("give either `trajectory` or `trajectory_text`, not both".into()));
+            return Err(invalid(
+                "give either `trajectory` or `trajectory_text`, not both".into(),
+            ));
         }
         (Some(file), None) => {
             let (text, tpath) = resolve(file)?;
             Some(Trajectory::parse(&text, &tpath)?)
         }
-        (None, Some(t)) => Some(Trajectory::parse(t, &path.with_extension("toml#trajectory_text"))?),
+        (None, Some(t)) => Some(Trajectory::parse(
+            t,
+            &path.with_extension("toml#trajectory_text"),
+        )?),
         (None, None) => None,
     };
     Ok(world)
@@ -413,7 +434,9 @@ pub(crate) fn load_world(path: &Path) -> Result<World, SimError> {
         source,
     })?;
     let base = path.parent().unwrap_or(Path::new(".")).to_owned();
-    let stem = path.file_stem().map_or("world".into(), |s| s.to_string_lossy().into_owned());
+    let stem = path
+        .file_stem()
+        .map_or("world".into(), |s| s.to_string_lossy().into_owned());
     parse_world(&text, path, &stem, &|f| read_relative(&base, f))
 }
 
@@ -447,10 +470,19 @@ mod tests {
             "resolution_m = 0.1\nmargin_m = 0.0\n[[segments]]\nfrom_m = [0.05, 0.05]\nto_m = [0.25, 0.05]\nthickness_m = 0.02\n[[boxes]]\nmin_m = [0.0, 0.3]\nmax_m = [0.2, 0.4]\n",
         )
         .unwrap();
-        let occ: Vec<Cell> = w.occupied_cells().filter(|c| w.kind(*c) == CellKind::Occupied).collect();
+        let occ: Vec<Cell> = w
+            .occupied_cells()
+            .filter(|c| w.kind(*c) == CellKind::Occupied)
+            .collect();
         assert_eq!(
             occ,
-            vec![Cell::new(0, 0), Cell::new(1, 0), Cell::new(2, 0), Cell::new(0, 3), Cell::new(1, 3)]
+            vec![
+                Cell::new(0, 0),
+                Cell::new(1, 0),
+                Cell::new(2, 0),
+                Cell::new(0, 3),
+                Cell::new(1, 3)
+            ]
         );
         assert_eq!(w.bounds().min, Cell::new(-1, -1));
     }
@@ -471,17 +503,23 @@ mod tests {
 
     #[test]
     fn errors_have_line_and_column() {
-        let e = parse("resolution_m = 0.1\n\n[[segments]]\nfrom_m = [0, 0]\nto_m = [1, 0]\nthick = 3\n")
-            .unwrap_err()
-            .to_string();
+        let e = parse(
+            "resolution_m = 0.1\n\n[[segments]]\nfrom_m = [0, 0]\nto_m = [1, 0]\nthick = 3\n",
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.starts_with("w.toml:6:1:") && e.contains("thick"), "{e}");
         let e = parse("resolution_m = \"fine\"\n").unwrap_err().to_string();
         assert!(e.starts_with("w.toml:1:16:"), "{e}");
-        let e = parse("resolution_m = 0.1\n[[boxes]]\nmin_m = [0, 0]\n").unwrap_err().to_string();
+        let e = parse("resolution_m = 0.1\n[[boxes]]\nmin_m = [0, 0]\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("w.toml:2:") && e.contains("box needs"), "{e}");
         let e = parse("resolution_m = -1\n").unwrap_err().to_string();
         assert!(e.contains("resolution_m must be positive"), "{e}");
-        let e = parse("trajectory_text = \"0 0\"\n").unwrap_err().to_string();
+        let e = parse("trajectory_text = \"0 0\"\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains(":1:1: expected"), "{e}");
     }
 }
