@@ -50,12 +50,18 @@ pub fn cast_ray<G: OccupancyLookup + ?Sized>(
     let (mut t_max_x, t_delta_x) = if dir_x.abs() < 1e-12 {
         (f64::INFINITY, f64::INFINITY)
     } else {
-        ((next_boundary(cell.ix, step_x) - x_m) / dir_x, res / dir_x.abs())
+        (
+            (next_boundary(cell.ix, step_x) - x_m) / dir_x,
+            res / dir_x.abs(),
+        )
     };
     let (mut t_max_y, t_delta_y) = if dir_y.abs() < 1e-12 {
         (f64::INFINITY, f64::INFINITY)
     } else {
-        ((next_boundary(cell.iy, step_y) - y_m) / dir_y, res / dir_y.abs())
+        (
+            (next_boundary(cell.iy, step_y) - y_m) / dir_y,
+            res / dir_y.abs(),
+        )
     };
     loop {
         let t = if t_max_x < t_max_y {
@@ -96,7 +102,10 @@ mod tests {
     }
 
     fn wall_at_x(ix: i32) -> SetGrid {
-        SetGrid(CellGeometry::new(0.1), (-50..50).map(|iy| Cell::new(ix, iy)).collect())
+        SetGrid(
+            CellGeometry::new(0.1),
+            (-50..50).map(|iy| Cell::new(ix, iy)).collect(),
+        )
     }
 
     #[test]

@@ -15,7 +15,11 @@ impl Room {
     /// A room of the given inner size whose lower-left inner corner is at (-1, -1).
     pub fn new(width_m: f64, height_m: f64) -> Self {
         let g = CellGeometry::new(0.05);
-        Self { geometry: g, width_cells: (width_m / 0.05) as i32, height_cells: (height_m / 0.05) as i32 }
+        Self {
+            geometry: g,
+            width_cells: (width_m / 0.05) as i32,
+            height_cells: (height_m / 0.05) as i32,
+        }
     }
 }
 
@@ -41,11 +45,19 @@ pub fn read(room: &Room, pose: &Pose2, geometry: &CrawlerGeometry, out: &mut Vec
             let a = s.yaw_rad + m.opening_rad * (k as f64 / 8.0 - 0.5);
             best = best.min(cast_ray(room, s.x_m, s.y_m, a, m.max_range_m));
         }
-        out.push(if best < m.max_range_m { SonarReading::Echo { range_m: best } } else { SonarReading::NoEcho });
+        out.push(if best < m.max_range_m {
+            SonarReading::Echo { range_m: best }
+        } else {
+            SonarReading::NoEcho
+        });
     }
 }
 
 /// A square walk inside the room: forward steps with a 90 degree turn every 20 steps.
 pub fn command(step: usize) -> MotionCommand {
-    if step % 20 == 19 { MotionCommand::new(0.0, 0.0, std::f64::consts::FRAC_PI_2) } else { MotionCommand::new(0.04, 0.0, 0.0) }
+    if step % 20 == 19 {
+        MotionCommand::new(0.0, 0.0, std::f64::consts::FRAC_PI_2)
+    } else {
+        MotionCommand::new(0.04, 0.0, 0.0)
+    }
 }

@@ -1,0 +1,128 @@
+//! Turns a finished session into its report: trajectory errors against ground truth and the best
+//! particle's map against the world's walls.
+
+use sim::World;
+use slam_core::metrics::{MapScore, map_score, relative_pose_error, trajectory_errors};
+use slam_core::{Cell, CellState, CrawlerGeometry, OccupancyGrid, Pose2};
+
+use crate::report::{DeadReckoningReport, FilterReport, RunReport};
+use crate::session::{CrawlerSource, Session};
+
+/// Builds the report of a session with full ground truth. `world` scores the maps; `None` skips it.
+pub fn evaluate<S: CrawlerSource>(
+    session: &Session<S>,
+    world_name: &str,
+    world: Option<&World>,
+    seed: u64,
+) -> RunReport {
+    let truth: Vec<Pose2> = session
+        .observations
+        .iter()
+        .filter_map(|o| o.truth)
+        .collect();
+    let has_truth = truth.len() == session.observations.len() && !truth.is_empty();
+    let dr = trajectory_errors(&session.dead_reckoning, &truth, true);
+    let mut path = vec![session.source.start_pose()];
+    path.extend_from_slice(&truth);
+    let sensed: Vec<(f64, f64)> = match world {
+        Some(w) => sensed_wall_points(w, &path, session.source.geometry()),
+        None => Vec::new(),
+    };
+    let filters = session
+        .filters
+        .iter()
+        .map(|track| {
+            let e = trajectory_errors(&track.estimates, &truth, has_truth);
+            let rpe1 = relative_pose_error(&track.estimates, &truth, 1);
+            let rpe10 = relative_pose_error(&track.estimates, &truth, 10);
+            let score = match world {
+                Some(w) => score_map(&track.filter.best_particle().map, w, &sensed),
+                None => MapScore::default(),
+            };
+            let steps = track.estimates.len().max(1) as f64;
+            FilterReport {
+                name: track.spec.name.clone(),
+                model: track.spec.config.model.name().to_string(),
+                particles: track.spec.config.particles,
+                ate_rmse_m: e.ate_rmse_m,
+                final_error_m: e.final_error_m,
+                mse_x_m2: e.mse_x_m2,
+                mse_y_m2: e.mse_y_m2,
+                heading_rmse_rad: e.heading_rmse_rad,
+                cumulative_error_m: e.cumulative_error_m,
+                rpe1_m: rpe1.map(|r| r.0),
+                rpe1_rad: rpe1.map(|r| r.1),
+                rpe10_m: rpe10.map(|r| r.0),
+                rpe10_rad: rpe10.map(|r| r.1),
+                map_f1: score.f1,
+                map_precision: score.precision,
+                map_recall: score.recall,
+                mean_n_eff: track.n_eff.iter().sum::<f64>() / steps,
+                ms_per_step: track.step_time.as_secs_f64() * 1e3 / steps,
+            }
+        })
+        .collect();
+    RunReport {
+        world: world_name.to_string(),
+        seed,
+        steps: session.commands.len(),
+        collisions: session.collisions,
+        dead_reckoning: DeadReckoningReport {
+            ate_rmse_m: dr.ate_rmse_m,
+            final_error_m: dr.final_error_m,
+        },
+        filters,
+    }
+}
+
+/// Centres of the wall cells that the sonars could sense from the true path.
+pub fn sensed_wall_points(
+    world: &World,
+    path: &[Pose2],
+    geometry: &CrawlerGeometry,
+) -> Vec<(f64, f64)> {
+    let g = world.geometry();
+    world
+        .wall_cells_sensed_along(path, geometry)
+        .into_iter()
+        .map(|c| g.center_of(c))
+        .collect()
+}
+
+/// Centres of the occupied cells of a map.
+pub fn occupied_points(map: &OccupancyGrid) -> Vec<(f64, f64)> {
+    let Some((lo, hi)) = map.written_bounds() else {
+        return Vec::new();
+    };
+    let g = map.geometry();
+    (lo.iy..=hi.iy)
+        .flat_map(|iy| (lo.ix..=hi.ix).map(move |ix| Cell::new(ix, iy)))
+        .filter(|&c| map.state(c) == CellState::Occupied)
+        .map(|c| g.center_of(c))
+        .collect()
+}
+
+/// Precision, recall and F1 of the map's occupied cells against the world, with a tolerance of one
+/// map cell (in each axis).
+pub fn score_map(map: &OccupancyGrid, world: &World, sensed_walls: &[(f64, f64)]) -> MapScore {
+    let tol = map.geometry().resolution_m();
+    let world_res = world.resolution_m();
+    let reach = (tol / world_res).ceil() as i32;
+    let wg = *world.geometry();
+    let truth_near = |x: f64, y: f64| {
+        let c = wg.cell_of(x, y);
+        (-reach..=reach)
+            .any(|dy| (-reach..=reach).any(|dx| world.is_occupied(Cell::new(c.ix + dx, c.iy + dy))))
+    };
+    let mg = *map.geometry();
+    let estimate_near = |x: f64, y: f64| {
+        let c = mg.cell_of(x, y);
+        (-1..=1).any(|dy| (-1..=1).any(|dx| map.is_occupied(Cell::new(c.ix + dx, c.iy + dy))))
+    };
+    map_score(
+        &occupied_points(map),
+        sensed_walls,
+        truth_near,
+        estimate_near,
+    )
+}

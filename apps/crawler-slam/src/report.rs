@@ -1,0 +1,110 @@
+//! The JSON report of a run and its terminal table.
+
+use serde::Serialize;
+
+/// Errors of dead reckoning (the commands integrated without any correction).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct DeadReckoningReport {
+    /// RMS position error over all steps, metres.
+    pub ate_rmse_m: f64,
+    /// Position error at the end, metres.
+    pub final_error_m: f64,
+}
+
+/// Results of one filter.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct FilterReport {
+    /// The filter's spec as given.
+    pub name: String,
+    /// `likelihood-field` or `beam`.
+    pub model: String,
+    /// Particle count.
+    pub particles: usize,
+    /// RMS position error over all steps in the world frame, metres.
+    pub ate_rmse_m: f64,
+    /// Position error at the end, metres.
+    pub final_error_m: f64,
+    /// Mean squared error in x, m^2.
+    pub mse_x_m2: f64,
+    /// Mean squared error in y, m^2.
+    pub mse_y_m2: f64,
+    /// RMS heading error, radians; absent with position-only ground truth.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heading_rmse_rad: Option<f64>,
+    /// Sum of the position errors over all steps, metres (the seed's cumulative error).
+    pub cumulative_error_m: f64,
+    /// Relative pose error over 1 step: translation (m), rotation (rad).
+    pub rpe1_m: Option<f64>,
+    /// Relative pose error over 1 step, rotation (rad).
+    pub rpe1_rad: Option<f64>,
+    /// Relative pose error over 10 steps, translation (m).
+    pub rpe10_m: Option<f64>,
+    /// Relative pose error over 10 steps, rotation (rad).
+    pub rpe10_rad: Option<f64>,
+    /// F1 of the best particle's occupied cells against the walls the true path could sense.
+    pub map_f1: f64,
+    /// Precision of the same map comparison.
+    pub map_precision: f64,
+    /// Recall of the same map comparison.
+    pub map_recall: f64,
+    /// Mean effective sample size over the steps.
+    pub mean_n_eff: f64,
+    /// Mean wall-clock milliseconds per filter step.
+    pub ms_per_step: f64,
+}
+
+/// The report of one run.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RunReport {
+    /// The world's name or path.
+    pub world: String,
+    /// The run's seed.
+    pub seed: u64,
+    /// Steps taken.
+    pub steps: usize,
+    /// Moves that ended against an obstacle.
+    pub collisions: usize,
+    /// Dead reckoning for comparison.
+    pub dead_reckoning: DeadReckoningReport,
+    /// One entry per filter, in the order given.
+    pub filters: Vec<FilterReport>,
+}
+
+impl RunReport {
+    /// A plain-text table of the filters against dead reckoning.
+    pub fn table(&self) -> String {
+        let mut out = format!(
+            "{} | seed {} | {} steps | {} collisions\n",
+            self.world, self.seed, self.steps, self.collisions
+        );
+        out += &format!(
+            "{:<34} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>9}\n",
+            "filter", "ATE m", "final m", "MSE x", "MSE y", "map F1", "N_eff", "ms/step"
+        );
+        out += &format!(
+            "{:<34} {:>9.3} {:>9.3} {:>9} {:>9} {:>7} {:>8} {:>9}\n",
+            "dead reckoning",
+            self.dead_reckoning.ate_rmse_m,
+            self.dead_reckoning.final_error_m,
+            "-",
+            "-",
+            "-",
+            "-",
+            "-"
+        );
+        for f in &self.filters {
+            out += &format!(
+                "{:<34} {:>9.3} {:>9.3} {:>9.4} {:>9.4} {:>7.3} {:>8.1} {:>9.2}\n",
+                f.name,
+                f.ate_rmse_m,
+                f.final_error_m,
+                f.mse_x_m2,
+                f.mse_y_m2,
+                f.map_f1,
+                f.mean_n_eff,
+                f.ms_per_step
+            );
+        }
+        out
+    }
+}

@@ -1,0 +1,69 @@
+//! The run configuration file (`--config PATH`, TOML): optional overrides of the simulator and of
+//! the base filter that every `--filter` spec starts from. Every run writes its effective config.
+
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+use sim::SimCrawlerConfig;
+use slam_core::FilterConfig;
+use std::path::Path;
+
+/// Everything a run can be configured with from a file.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunConfig {
+    /// The base filter configuration; specs override it key by key.
+    pub filter: FilterConfig,
+    /// The simulated crawler's noise, drift and sensor imperfections.
+    pub crawler: SimCrawlerConfig,
+    /// Filter specs used when none is given on the command line (default: likelihood-field:100).
+    pub filters: Vec<String>,
+}
+
+impl RunConfig {
+    /// Reads a config file; errors name the file, line and column.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading config {}", path.display()))?;
+        Self::parse(&text).with_context(|| format!("in config {}", path.display()))
+    }
+
+    /// Parses config text.
+    pub fn parse(text: &str) -> Result<Self> {
+        toml::from_str(text).map_err(|e| {
+            let at = e.span().map(|s| {
+                let line = text[..s.start].matches('\n').count() + 1;
+                let col = s.start - text[..s.start].rfind('\n').map_or(0, |i| i + 1) + 1;
+                format!("line {line}, column {col}: ")
+            });
+            anyhow::anyhow!("{}{}", at.unwrap_or_default(), e.message())
+        })
+    }
+
+    /// The effective configuration as TOML, for writing next to results.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self)
+            .unwrap_or_else(|e| format!("# could not serialize the config: {e}\n"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_keys_name_the_line() {
+        let e =
+            RunConfig::parse("[filter]\nparticles = 10\n[filter.beam]\nrayz = 3\n").unwrap_err();
+        let msg = format!("{e:#}");
+        assert!(msg.contains("line 4"), "{msg}");
+        assert!(msg.contains("rayz"), "{msg}");
+    }
+
+    #[test]
+    fn partial_overrides_keep_defaults_and_round_trip() {
+        let c = RunConfig::parse("[crawler]\nsonar_dropout_probability = 0.1\n").unwrap();
+        assert_eq!(c.crawler.sonar_dropout_probability, 0.1);
+        assert_eq!(c.filter, FilterConfig::default());
+        assert_eq!(RunConfig::parse(&c.to_toml()).unwrap(), c);
+    }
+}

@@ -1,0 +1,122 @@
+//! The one session loop: source (simulated or real crawler, or a recording) -> filters -> (next
+//! command) -> record. Every front end (headless sim, batch, replay, real, viewer) drives this.
+
+use anyhow::Result;
+use slam_core::{CrawlerGeometry, ImuReading, MotionCommand, ParticleFilter, Pose2, SonarReading};
+use std::time::{Duration, Instant};
+
+use crate::filter_spec::FilterSpec;
+
+/// What the crawler reports after a move (or at the start).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Observation {
+    /// One reading per sonar, in the order of the geometry's mounts.
+    pub sonar: Vec<SonarReading>,
+    /// IMU readings taken after the move (averaged by the filter).
+    pub imu: Vec<ImuReading>,
+    /// Ground truth when known (simulator, or an external tracker).
+    pub truth: Option<Pose2>,
+    /// Whether the move ended early against an obstacle, when the source can tell.
+    pub collided: bool,
+}
+
+/// Anything that behaves like a crawler: the simulator, a real robot over TCP or serial, a
+/// recording. The session loop cannot tell them apart.
+pub trait CrawlerSource {
+    /// The sonar layout and footprint.
+    fn geometry(&self) -> &CrawlerGeometry;
+    /// The pose the filters start from (the map frame's origin pose).
+    fn start_pose(&self) -> Pose2;
+    /// Senses without moving (the scan before the first move).
+    fn observe(&mut self) -> Result<Observation>;
+    /// Executes a move, then senses.
+    fn execute(&mut self, command: &MotionCommand) -> Result<Observation>;
+}
+
+/// One filter of the run and what it estimated.
+pub struct FilterTrack {
+    /// The spec it was built from.
+    pub spec: FilterSpec,
+    /// The filter itself.
+    pub filter: ParticleFilter,
+    /// Estimate after each step.
+    pub estimates: Vec<Pose2>,
+    /// N_eff after each step.
+    pub n_eff: Vec<f64>,
+    /// Wall-clock time spent in `step`.
+    pub step_time: Duration,
+}
+
+/// The state of a running session.
+pub struct Session<S: CrawlerSource> {
+    /// Where commands go and observations come from.
+    pub source: S,
+    /// The filters running side by side on the same data.
+    pub filters: Vec<FilterTrack>,
+    /// Commands sent so far.
+    pub commands: Vec<MotionCommand>,
+    /// Observations after each command.
+    pub observations: Vec<Observation>,
+    /// Dead reckoning: the commands integrated from the start pose, after each step.
+    pub dead_reckoning: Vec<Pose2>,
+    /// Number of moves that ended in a collision.
+    pub collisions: usize,
+}
+
+impl<S: CrawlerSource> Session<S> {
+    /// Builds one filter per spec, takes the initial scan and integrates it into every map.
+    pub fn start(mut source: S, specs: &[FilterSpec], seed: u64) -> Result<Self> {
+        let start = source.start_pose();
+        let geometry = source.geometry().clone();
+        let mut filters = Vec::with_capacity(specs.len());
+        for spec in specs {
+            let filter = ParticleFilter::new(spec.config.clone(), geometry.clone(), start, seed)
+                .map_err(|e| anyhow::anyhow!("filter `{}`: {e}", spec.name))?;
+            filters.push(FilterTrack {
+                spec: spec.clone(),
+                filter,
+                estimates: Vec::new(),
+                n_eff: Vec::new(),
+                step_time: Duration::ZERO,
+            });
+        }
+        let initial = source.observe()?;
+        for track in &mut filters {
+            track
+                .filter
+                .integrate_first_scan(&initial.imu, &initial.sonar);
+        }
+        Ok(Self {
+            source,
+            filters,
+            commands: Vec::new(),
+            observations: Vec::new(),
+            dead_reckoning: Vec::new(),
+            collisions: 0,
+        })
+    }
+
+    /// One step of the loop: execute the command, then step every filter on what was sensed.
+    pub fn step(&mut self, command: MotionCommand) -> Result<&Observation> {
+        let observation = self.source.execute(&command)?;
+        let previous = self
+            .dead_reckoning
+            .last()
+            .copied()
+            .unwrap_or_else(|| self.source.start_pose());
+        self.dead_reckoning.push(command.apply(&previous));
+        self.collisions += usize::from(observation.collided);
+        for track in &mut self.filters {
+            let t0 = Instant::now();
+            let summary = track
+                .filter
+                .step(&command, &observation.imu, &observation.sonar);
+            track.step_time += t0.elapsed();
+            track.estimates.push(summary.estimate.mean);
+            track.n_eff.push(summary.n_eff);
+        }
+        self.commands.push(command);
+        self.observations.push(observation);
+        Ok(self.observations.last().expect("just pushed"))
+    }
+}

@@ -1,0 +1,191 @@
+//! End-to-end tests of `crawler-slam sim` through the real binary.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_crawler-slam"))
+}
+
+fn repo(path: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(path)
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("the binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn report(args: &[&str], env_threads: Option<&str>) -> serde_json::Value {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("r.json");
+    let mut cmd = bin();
+    cmd.args(args).arg("--report").arg(&path);
+    if let Some(t) = env_threads {
+        cmd.env("RAYON_NUM_THREADS", t);
+    }
+    let o = cmd.output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap()
+}
+
+fn without_timings(mut v: serde_json::Value) -> serde_json::Value {
+    for f in v["filters"].as_array_mut().unwrap() {
+        f.as_object_mut().unwrap().remove("ms_per_step");
+    }
+    v
+}
+
+#[test]
+fn report_has_the_documented_fields_and_is_reproducible_across_thread_counts() {
+    let args = [
+        "sim",
+        "--headless",
+        "--steps",
+        "120",
+        "--seed",
+        "3",
+        "--filter",
+        "likelihood-field:30",
+        "--filter",
+        "beam:20,rays=3",
+    ];
+    let one = report(&args, Some("1"));
+    let two = report(&args, Some("2"));
+    for key in ["world", "seed", "steps", "dead_reckoning", "filters"] {
+        assert!(one.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(one["steps"], 120);
+    let f = &one["filters"][1];
+    for key in [
+        "name",
+        "model",
+        "particles",
+        "ate_rmse_m",
+        "final_error_m",
+        "mse_x_m2",
+        "mse_y_m2",
+        "heading_rmse_rad",
+        "map_f1",
+        "ms_per_step",
+    ] {
+        assert!(f.get(key).is_some(), "missing filters[].{key}");
+    }
+    assert_eq!(f["model"], "beam");
+    assert_eq!(f["particles"], 20);
+    assert_eq!(without_timings(one), without_timings(two));
+}
+
+#[test]
+fn bad_input_fails_with_a_clear_message() {
+    let o = run(&["sim", "--headless", "--world", "no/such/world.toml"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("no/such/world.toml"), "{}", stderr(&o));
+
+    let o = run(&["sim", "--headless", "--filter", "beam:10,bogus=1"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("unknown key `bogus`"), "{}", stderr(&o));
+
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "resolution_m = 0.05\n[start\nx_m = 1\n").unwrap();
+    let o = run(&["sim", "--headless", "--world", bad.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("bad.toml:2:") || (e.contains("bad.toml") && e.contains("line 2")),
+        "{e}"
+    );
+
+    let cfg = dir.path().join("cfg.toml");
+    std::fs::write(&cfg, "[crawler]\nsonar_dropout = 0.5\n").unwrap();
+    let o = run(&[
+        "sim",
+        "--headless",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--steps",
+        "1",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("sonar_dropout") && stderr(&o).contains("line 2"),
+        "{}",
+        stderr(&o)
+    );
+
+    let o = run(&[
+        "sim",
+        "--headless",
+        "--report",
+        "/no/such/dir/r.json",
+        "--steps",
+        "1",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
+
+    let o = run(&["sim", "--headless", "--start", "1,2"]);
+    assert!(!o.status.success());
+    for o in [&o] {
+        assert!(!stderr(o).contains("panicked"), "{}", stderr(o));
+    }
+}
+
+#[test]
+fn intel_building_runs() {
+    let intel = repo("../shared/worlds/intel.yaml");
+    if !intel.exists() {
+        eprintln!("skipped: {} not present", intel.display());
+        return;
+    }
+    let r = report(
+        &[
+            "sim",
+            "--headless",
+            "--world",
+            intel.to_str().unwrap(),
+            "--steps",
+            "60",
+            "--filter",
+            "likelihood-field:20",
+        ],
+        None,
+    );
+    assert_eq!(r["steps"], 60);
+    assert!(r["filters"][0]["ate_rmse_m"].as_f64().unwrap().is_finite());
+}
+
+#[test]
+fn saved_maps_open_as_map_server_maps() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&[
+        "sim",
+        "--headless",
+        "--steps",
+        "50",
+        "--filter",
+        "likelihood-field:10",
+        "--save-maps",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let yaml = std::fs::read_to_string(dir.path().join("map-0-likelihood-field_10.yaml")).unwrap();
+    assert!(yaml.contains("image: map-0-likelihood-field_10.pgm"));
+    let pgm = std::fs::read(dir.path().join("map-0-likelihood-field_10.pgm")).unwrap();
+    assert!(pgm.starts_with(b"P5\n"));
+    assert!(
+        pgm.contains(&0) && pgm.contains(&254) && pgm.contains(&205),
+        "occupied, free and unknown pixels"
+    );
+    assert!(
+        std::fs::read_to_string(dir.path().join("config.toml"))
+            .unwrap()
+            .contains("[filter.beam]")
+    );
+}
