@@ -19,7 +19,9 @@ pub fn cone_ray_offsets_rad(mount: &SonarMount, resolution_m: f64) -> impl Itera
     let step = 0.5f64
         .to_radians()
         .min(resolution_m / mount.max_range_m.max(resolution_m));
-    let n = (((2.0 * half) / step).ceil() as usize).clamp(1, MAX_RAYS - 1);
+    let n = (((2.0 * half) / step).ceil() as usize).clamp(1, MAX_RAYS - 2);
+    // An even count of intervals puts a ray on the axis.
+    let n = n + n % 2;
     (0..=n).map(move |i| -half + 2.0 * half * i as f64 / n as f64)
 }
 
@@ -48,11 +50,18 @@ impl World {
     /// `None` when the cone is clear that far.
     pub fn nearest_in_cone(&self, world_from_sensor: &Pose2, mount: &SonarMount) -> Option<RayHit> {
         let mut best: Option<RayHit> = None;
-        self.for_each_cone_hit(world_from_sensor, mount, |h| {
-            if best.is_none_or(|b| h.range_m < b.range_m) {
+        let mut reach_m = mount.max_range_m;
+        for off in cone_ray_offsets_rad(mount, self.resolution_m()) {
+            // Later rays only need to go as far as the nearest hit so far.
+            let angle = world_from_sensor.yaw_rad + off;
+            if let Some(h) =
+                self.raycast(world_from_sensor.x_m, world_from_sensor.y_m, angle, reach_m)
+                && best.is_none_or(|b| h.range_m < b.range_m)
+            {
+                reach_m = h.range_m;
                 best = Some(h);
             }
-        });
+        }
         best
     }
 }
