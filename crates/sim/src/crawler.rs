@@ -87,6 +87,12 @@ impl SimCrawler {
         self.pose
     }
 
+    /// Puts the crawler somewhere else without moving through the world (a "kidnapping"); the
+    /// IMU keeps its bias and sees the change of yaw.
+    pub fn set_true_pose(&mut self, pose: Pose2) {
+        self.pose = pose;
+    }
+
     /// Number of moves cut short by a collision so far.
     pub fn collisions(&self) -> usize {
         self.collisions

@@ -8,7 +8,8 @@
 //!   native TOML format ([`world_toml`], `worlds/README.md`) or a ROS map_server YAML + PGM/PNG
 //!   ([`map_server`]); [`default_world`] is embedded in the binary.
 //! - [`Trajectory`]: the plain-text list of motion commands ([`trajectory`] documents the format);
-//!   [`generate_route`] makes a collision-free route for worlds that have none.
+//!   [`generate_route`] makes a collision-free route for worlds that have none
+//!   ([`World::trajectory_or_route`] picks whichever applies).
 //! - [`SimCrawler`]: executes [`slam_core::MotionCommand`]s with noise, a leftward drift and
 //!   collisions, and reads its four sonar cones and its IMU ([`SimCrawlerConfig`] has the defaults).
 //! - Ground truth for evaluation: [`World::wall_cells_sensed_along`] and

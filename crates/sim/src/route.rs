@@ -170,6 +170,23 @@ pub fn generate_route(
     Trajectory { commands }
 }
 
+impl World {
+    /// The world's own trajectory if it has one, else a route of `config.steps` commands from
+    /// [`generate_route`] with `seed`.
+    pub fn trajectory_or_route(
+        &self,
+        geometry: &CrawlerGeometry,
+        start: Pose2,
+        config: &RouteConfig,
+        seed: u64,
+    ) -> Trajectory {
+        match &self.trajectory {
+            Some(t) if !t.is_empty() => t.clone(),
+            _ => generate_route(self, geometry, start, config, seed),
+        }
+    }
+}
+
 /// Dijkstra over `safe` cells (8-connected), cheaper through `roomy` cells. Costs in cells.
 fn dijkstra(
     b: &crate::world::CellBounds,

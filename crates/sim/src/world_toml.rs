@@ -502,6 +502,16 @@ mod tests {
     }
 
     #[test]
+    fn crawler_override_remounts_sonars() {
+        let w = parse("[crawler]\nradius_m = 0.05\n").unwrap();
+        let g = w.crawler.unwrap();
+        assert_eq!(g.radius_m, 0.05);
+        assert_eq!(g.sonars.len(), 4);
+        assert!((g.sonars[1].robot_from_sensor.y_m - 0.05).abs() < 1e-12);
+        assert!(parse("[crawler]\nradius_m = -1.0\n").is_err());
+    }
+
+    #[test]
     fn errors_have_line_and_column() {
         let e = parse(
             "resolution_m = 0.1\n\n[[segments]]\nfrom_m = [0, 0]\nto_m = [1, 0]\nthick = 3\n",

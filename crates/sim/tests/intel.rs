@@ -53,6 +53,9 @@ fn generated_route_on_intel_is_collision_free() {
     assert_eq!(collisions, 0);
     let travelled: f64 = path.windows(2).map(|p| p[0].distance_m(&p[1])).sum();
     assert!(travelled > 20.0, "travelled only {travelled} m");
+    let spread = w.wall_cells_sensed_along(&path, &g).len();
+    println!("intel route: {travelled:.1} m, {spread} wall cells sensed");
+    assert_eq!(w.trajectory_or_route(&g, s, &cfg, 1), t);
     assert!(
         t.commands
             .iter()
