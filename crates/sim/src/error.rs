@@ -51,6 +51,9 @@ pub enum SimError {
     /// No door with this id exists in the world.
     #[error("unknown door id `{0}`")]
     UnknownDoor(String),
+    /// A run-time argument is not usable (e.g. a non-finite position).
+    #[error("invalid argument: {0}")]
+    InvalidArgument(String),
     /// No movable obstacle with this id exists in the world.
     #[error("unknown movable obstacle id `{0}`")]
     UnknownObstacle(String),

@@ -65,8 +65,8 @@ pub(crate) fn load_map_server(path: &Path) -> Result<World, SimError> {
             y.resolution
         )));
     }
-    if !y.origin.iter().all(|v| v.is_finite()) {
-        return Err(invalid("origin must be finite".into()));
+    if !y.origin.iter().all(|v| v.is_finite() && v.abs() < 1e6) {
+        return Err(invalid("origin must be finite and within 1e6 m".into()));
     }
     if let Some(m) = &y.mode
         && !matches!(m.as_str(), "trinary" | "scale" | "raw")
@@ -93,6 +93,9 @@ pub(crate) fn load_map_server(path: &Path) -> Result<World, SimError> {
         })?
         .to_luma8();
     let (w_px, h_px) = (img.width() as usize, img.height() as usize);
+    if w_px as f64 * y.resolution > 1e6 || h_px as f64 * y.resolution > 1e6 {
+        return Err(invalid("the map is larger than 1e6 m".into()));
+    }
     if w_px == 0 || h_px == 0 {
         return Err(SimError::Image {
             path: image_path,

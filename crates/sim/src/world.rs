@@ -278,8 +278,14 @@ impl World {
         Ok(())
     }
 
-    /// Moves a movable obstacle so that its centre is at (x, y) in metres.
+    /// Moves a movable obstacle so that its centre is at (x, y) in metres (the parts outside the
+    /// raster are dropped).
     pub fn move_obstacle(&mut self, id: &str, x_m: f64, y_m: f64) -> Result<(), SimError> {
+        if !(x_m.is_finite() && y_m.is_finite()) {
+            return Err(SimError::InvalidArgument(format!(
+                "obstacle `{id}` moved to a non-finite position ({x_m}, {y_m})"
+            )));
+        }
         let geometry = self.geometry;
         let ob = self
             .movables

@@ -351,7 +351,21 @@ pub(crate) fn parse_world(
     if !bb.0.is_finite() {
         bb = (0.0, 0.0, 0.0, 0.0);
     }
-    let margin = spec.margin_m.max(0.0) + res;
+    let margin = if spec.margin_m.is_finite() {
+        spec.margin_m.max(0.0)
+    } else {
+        0.0
+    } + res;
+    // Check the size in metres first, so that absurd coordinates cannot overflow cell indices.
+    let (wm, hm) = (bb.2 - bb.0 + 2.0 * margin, bb.3 - bb.1 + 2.0 * margin);
+    let limit_m = 1e6;
+    if bb.0.abs().max(bb.1.abs()).max(bb.2.abs()).max(bb.3.abs()) > limit_m
+        || (wm / res + 2.0) * (hm / res + 2.0) > MAX_CELLS as f64
+    {
+        return Err(invalid(format!(
+            "the world spans {wm:.1} m x {hm:.1} m, more than {MAX_CELLS} cells at {res} m (or beyond {limit_m} m)"
+        )));
+    }
     let geometry = slam_core::CellGeometry::new(res);
     let lo = geometry.cell_of(bb.0 - margin, bb.1 - margin);
     let hi = geometry.cell_of(bb.2 + margin, bb.3 + margin);
@@ -525,6 +539,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("w.toml:2:") && e.contains("box needs"), "{e}");
+        let e = parse("resolution_m = 0.01\n[[segments]]\nfrom_m = [-1e12, 0]\nto_m = [1e12, 0]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("more than"), "{e}");
         let e = parse("resolution_m = -1\n").unwrap_err().to_string();
         assert!(e.contains("resolution_m must be positive"), "{e}");
         let e = parse("trajectory_text = \"0 0\"\n")
