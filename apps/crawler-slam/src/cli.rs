@@ -55,9 +55,10 @@ pub struct SimArgs {
     /// Write the JSON report here.
     #[arg(long)]
     pub report: Option<PathBuf>,
-    /// Write each filter's best map (map_server YAML + PGM) and the effective config here.
+    /// Write the run's files here: each filter's best map (map_server YAML + PGM), the true,
+    /// dead-reckoning and estimated trajectories (`trajectories.csv`) and the effective config.
     #[arg(long)]
-    pub save_maps: Option<PathBuf>,
+    pub out: Option<PathBuf>,
 }
 
 fn parse_start(s: &str) -> Result<(f64, f64, f64), String> {

@@ -171,7 +171,7 @@ fn saved_maps_open_as_map_server_maps() {
         "50",
         "--filter",
         "likelihood-field:10",
-        "--save-maps",
+        "--out",
         dir.path().to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));

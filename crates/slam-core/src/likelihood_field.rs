@@ -5,6 +5,12 @@
 //! `p = z_hit N(d; 0, sigma) + z_rand / z_max`. An endpoint in unexplored space scores `1 / z_max`;
 //! no-echo readings carry no information here and are skipped.
 //!
+//! "Unexplored" means: the endpoint's cell is unknown *and* no occupied cell lies within the search
+//! radius. An unknown endpoint next to a mapped wall is scored by its distance to that wall: a sonar
+//! maps a wall a cone-width at a time, so the endpoint of a robot that moved on often falls just
+//! past the mapped part of the wall; scoring it `1 / z_max` (24 times less than a hit with the
+//! defaults) would favour particles that lag behind in already-mapped space, and did so in tests.
+//!
 //! The map changes every step, so a precomputed distance transform is not an option; instead the
 //! model holds, built once, the cell offsets of the search disc sorted by distance, with the
 //! log-likelihood of each distance: a lookup walks outwards and stops at the first occupied cell.
@@ -136,15 +142,15 @@ impl LikelihoodField {
         }
     }
 
-    /// Log-likelihood of one endpoint cell: `ln(1 / z_max)` when it is unexplored, else from the
-    /// distance to the nearest occupied cell.
+    /// Log-likelihood of one endpoint cell: from the distance to the nearest occupied cell, or
+    /// `ln(1 / z_max)` when the endpoint is in unexplored space (its cell unknown and no occupied
+    /// cell within the search radius).
     fn endpoint_log_likelihood(&self, grid: &OccupancyGrid, cell: Cell, max_range_m: f64) -> f64 {
-        if grid.state(cell) == CellState::Unknown {
+        let nearest = self.nearest_occupied(grid, cell);
+        if nearest.is_none() && grid.state(cell) == CellState::Unknown {
             return -max_range_m.ln();
         }
-        let index = self
-            .nearest_occupied(grid, cell)
-            .unwrap_or(self.offsets.len());
+        let index = nearest.unwrap_or(self.offsets.len());
         if (max_range_m - self.table_max_range_m).abs() < 1e-12 {
             return self.log_p[index];
         }
@@ -253,6 +259,18 @@ mod tests {
         let l = lf.log_likelihood(&g, &pose, &mount, SonarReading::Echo { range_m: 0.3 });
         let p = 3.191538f64 * (-12.5f64).exp() + 0.05;
         assert!((l - p.ln()).abs() < 1e-6, "{l}");
+    }
+
+    /// An unknown endpoint cell one cell from a mapped wall is scored by distance, not as unexplored:
+    /// d = 0.1, p = 3.191538 * exp(-0.5) + 0.05.
+    #[test]
+    fn unknown_endpoint_next_to_a_wall_is_scored_by_distance() {
+        let (mut g, lf, mount, pool) = setup();
+        mapped(&mut g, &pool);
+        let pose = Pose2::new(0.05, 0.15, 0.0); // row 1 is unknown; the wall cell (10, 0) is diagonal
+        let l = lf.log_likelihood(&g, &pose, &mount, SonarReading::Echo { range_m: 0.9 });
+        let p = 3.191538f64 * (-0.5f64 * 2.0).exp() + 0.05; // d = sqrt(2) * 0.1, d^2 / sigma^2 = 2
+        assert!((l - p.ln()).abs() < 1e-5, "{l}");
     }
 
     #[test]

@@ -75,7 +75,7 @@ pub fn run(args: SimArgs) -> Result<()> {
         .iter()
         .map(|s| parse_filter_spec(s, &base))
         .collect::<Result<_>>()?;
-    for path in [&args.report, &args.save_maps].into_iter().flatten() {
+    for path in [&args.report, &args.out].into_iter().flatten() {
         check_writable(path)?;
     }
 
@@ -110,12 +110,13 @@ pub fn run(args: SimArgs) -> Result<()> {
         std::fs::write(path, json + "\n")
             .with_context(|| format!("writing report {}", path.display()))?;
     }
-    if let Some(dir) = &args.save_maps {
+    if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let mut effective = config.clone();
         effective.filter = base.clone();
         effective.filters = spec_texts.clone();
         std::fs::write(dir.join("config.toml"), effective.to_toml())?;
+        std::fs::write(dir.join("trajectories.csv"), trajectories_csv(&session))?;
         for (i, track) in session.filters.iter().enumerate() {
             let stem = format!("map-{i}-{}", sanitize(&track.spec.name));
             let map = to_map_server(&track.filter.best_particle().map, &format!("{stem}.pgm"));
@@ -124,6 +125,26 @@ pub fn run(args: SimArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// One row per step: the true pose, dead reckoning and each filter's estimate (x_m, y_m, yaw_rad).
+fn trajectories_csv<S: crate::session::CrawlerSource>(session: &Session<S>) -> String {
+    let mut out = String::from("step,true_x_m,true_y_m,true_yaw_rad,dr_x_m,dr_y_m,dr_yaw_rad");
+    for i in 0..session.filters.len() {
+        out += &format!(",f{i}_x_m,f{i}_y_m,f{i}_yaw_rad");
+    }
+    out.push('\n');
+    let pose = |p: &Pose2| format!(",{:.5},{:.5},{:.5}", p.x_m, p.y_m, p.yaw_rad);
+    for (k, obs) in session.observations.iter().enumerate() {
+        out += &k.to_string();
+        out += &obs.truth.map_or_else(|| ",,,".to_string(), |p| pose(&p));
+        out += &pose(&session.dead_reckoning[k]);
+        for track in &session.filters {
+            out += &pose(&track.estimates[k]);
+        }
+        out.push('\n');
+    }
+    out
 }
 
 /// Fails early, before a long run, when an output path cannot be written.
