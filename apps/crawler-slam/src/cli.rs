@@ -43,6 +43,11 @@ pub struct SimArgs {
     /// Steps to run; default: the trajectory's length. A shorter trajectory repeats.
     #[arg(long)]
     pub steps: Option<usize>,
+    /// Send the trajectory's commands as they are. By default a simulated operator steers the
+    /// crawler along the trajectory's reference path by watching its true pose (the commands sent,
+    /// corrections included, are the odometry the filters see), so drift does not walk it into walls.
+    #[arg(long)]
+    pub open_loop: bool,
     /// Seed of every random stream of the run.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,

@@ -11,7 +11,10 @@ use serde::{Deserialize, Serialize};
 pub struct ImuFusionConfig {
     /// Use the IMU's yaw for the rotation of each prediction (default true).
     pub enabled: bool,
-    /// Standard deviation of the IMU-derived rotation per step, in radians (default 0.01).
+    /// Standard deviation of the IMU-derived rotation per step, in radians (default 0.002). It models
+    /// how fast the IMU's heading error can grow (bias drift), not its reading noise: the changes of
+    /// absolute readings telescope, so reading noise does not accumulate over steps. With delta
+    /// readings, whose errors do accumulate, set it to the reading noise.
     pub yaw_sigma_rad: f64,
 }
 
@@ -19,7 +22,7 @@ impl Default for ImuFusionConfig {
     fn default() -> Self {
         Self {
             enabled: true,
-            yaw_sigma_rad: 0.01,
+            yaw_sigma_rad: 0.002,
         }
     }
 }
@@ -113,7 +116,7 @@ mod tests {
             ImuReading::DeltaYaw { dyaw_rad: 0.3 },
         ];
         let (d, s) = f.rotation(&r).unwrap();
-        assert!((d - 0.2).abs() < 1e-3 && s == 0.01);
+        assert!((d - 0.2).abs() < 1e-3 && s == 0.002);
     }
 
     #[test]

@@ -1,12 +1,19 @@
 //! The cone-shaped inverse sonar model: how one reading changes the log-odds of the cells in the
 //! sensor's cone (the shape of Probabilistic Robotics Table 9.2, spread over the cone).
 //!
-//! Deviations from the plain cone, chosen against the seed's disappearing walls (report 7.2):
-//! - free-space updates are applied only near the cone's axis (`free_cone_fraction` of the half
-//!   opening); a wide free cone sweeps over walls that a sonar sees at a glancing angle;
-//! - the occupied band covers the whole arc and its evidence is stronger than the free evidence;
-//! - the grid clamps log-odds (see [`GridConfig`](crate::GridConfig)), so a wall that was erased
-//!   comes back after a couple of hits.
+//! Against the seed's disappearing walls (report 7.2: wide free cones absorb obstacles in long
+//! runs):
+//! - occupied evidence is stronger than free evidence (+0.9 against -0.4 per reading);
+//! - the grid clamps log-odds to [-2, 3.5] (see [`GridConfig`](crate::GridConfig)), so a wall never
+//!   sinks so deep that a wrong free cone erases it for good, and one that was erased comes back
+//!   after two hits;
+//! - free updates can be limited to the cone's axis (`free_cone_fraction`), for sonars that miss
+//!   walls seen at a glancing angle (specular reflection). The default clears the whole cone: the
+//!   simulated sonar returns the nearest echo inside its cone, so everything short of it is free.
+//!
+//! Measured on the loop world, 2560 steps, 3 seeds (`docs/experiments.md`): symmetric, unclamped
+//! evidence like the seed's (+0.4/-0.4) keeps a map F1 of 0.34 (recall 0.30: walls erased), these
+//! defaults 0.67 (recall 0.78).
 
 use crate::cell::Cell;
 use crate::occupancy_grid::OccupancyGrid;
@@ -25,7 +32,7 @@ pub struct InverseSonarConfig {
     pub free_log_odds: f64,
     /// Depth of the occupied band in metres, centred on the measured range (default 0.08).
     pub obstacle_depth_m: f64,
-    /// Share of the half opening, around the axis, that receives free updates (0..=1, default 0.5).
+    /// Share of the half opening, around the axis, that receives free updates (0..=1, default 1).
     pub free_cone_fraction: f64,
     /// How far a no-echo reading clears along the axis, in metres (default 1.0; 0 disables).
     pub no_echo_clear_m: f64,
@@ -37,7 +44,7 @@ impl Default for InverseSonarConfig {
             occupied_log_odds: 0.9,
             free_log_odds: -0.4,
             obstacle_depth_m: 0.08,
-            free_cone_fraction: 0.5,
+            free_cone_fraction: 1.0,
             no_echo_clear_m: 1.0,
         }
     }

@@ -16,8 +16,11 @@
 //! log-likelihood of each distance: a lookup walks outwards and stops at the first occupied cell.
 //!
 //! Documented extension: with `arc_points > 1` the endpoint is taken on several bearings across the
-//! cone (the echo may come from anywhere on its arc) and the best of them is used. The default, 1,
-//! is the textbook model.
+//! cone (the echo may come from anywhere on its arc) and the best of them is used. The default is 3:
+//! with one endpoint on the axis, a sonar that maps a wall a cone-width at a time scores a particle
+//! that lags behind higher than the true pose; on the loop world (perfect map along the true path,
+//! posterior mean over a 9 x 9 x 9 grid of pose offsets, 576 steps) the lag was 6.1 mm per 5 cm step
+//! with 1 endpoint and 0.9 mm with 3. Set it to 1 for the textbook model.
 
 use crate::cell::Cell;
 use crate::occupancy_grid::{CellState, OccupancyGrid};
@@ -39,7 +42,8 @@ pub struct LikelihoodFieldConfig {
     /// Radius of the nearest-obstacle search in metres (default 0.3); farther obstacles count as
     /// being at this distance.
     pub search_radius_m: f64,
-    /// Endpoints tried across the cone (default 1: on the axis only).
+    /// Endpoints tried across the cone, the best one counts (default 3: axis and both edges; 1 is
+    /// the textbook model).
     pub arc_points: usize,
 }
 
@@ -50,7 +54,7 @@ impl Default for LikelihoodFieldConfig {
             z_rand: 0.1,
             sigma_hit_m: 0.06,
             search_radius_m: 0.3,
-            arc_points: 1,
+            arc_points: 3,
         }
     }
 }

@@ -532,6 +532,18 @@ impl ParticleFilter {
         self.step
     }
 
+    /// Tops the recycling pool up to `spare_tiles` spare tiles (as far as its capacity allows), so that
+    /// copy-on-write in the coming steps takes tiles from the pool instead of the allocator. Without
+    /// it the pool fills by itself from the tiles that resampling frees, reaching its high-water mark
+    /// after a while.
+    pub fn reserve_tiles(&mut self, spare_tiles: usize) {
+        while self.pool.len() < spare_tiles
+            && self
+                .pool
+                .try_add(std::sync::Arc::new(crate::tile::Tile::unknown()))
+        {}
+    }
+
     /// Spare tiles in the recycling pool right now.
     pub fn spare_tiles(&self) -> usize {
         self.pool.len()

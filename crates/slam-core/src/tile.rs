@@ -63,6 +63,11 @@ impl TilePool {
         }
     }
 
+    /// Adds a tile if there is room; `false` when the pool is full.
+    pub fn try_add(&self, tile: Arc<Tile>) -> bool {
+        self.spare.push(tile).is_ok()
+    }
+
     /// A uniquely owned tile holding a copy of `source`, from the pool when it has one.
     pub fn copy_of(&self, source: &Tile) -> Arc<Tile> {
         match self.spare.pop() {

@@ -2,7 +2,9 @@
 //! of the process through a global allocator.
 //!
 //! "Steady state" means: the maps no longer grow (the robot walks a closed room) and the tile pool
-//! has reached its high-water mark (copy-on-write takes recycled tiles instead of new ones). The
+//! holds enough spare tiles for copy-on-write. The pool fills by itself from the tiles resampling
+//! frees; to reach that state in a bounded test, the warm-up ends with `reserve_tiles` of one map's
+//! worth of tiles per particle (the most that sharing can ever need). The
 //! filter is driven from inside a rayon pool, as the session loop does: a parallel call made from
 //! outside any pool goes through rayon's global injector, which allocates a block every 63 calls.
 
@@ -54,18 +56,22 @@ fn allocations_in_steady_state(model: SensorModelKind) -> (usize, usize) {
     filter.integrate_first_scan(&imu, &sonar);
     let mut resampled = 0;
     let mut counted = 0;
-    // Warm up for 800 steps: the maps grow to cover the room and the tile pool fills. Then count.
-    for step in 0..1000 {
+    // Warm up: the maps grow to cover the room; at step 300 the pool is topped up. Count from 400.
+    for step in 0..600 {
         let cmd = common::command(step);
         truth = cmd.apply(&truth);
         common::read(&room, &truth, &geometry, &mut sonar);
         let imu = [ImuReading::AbsoluteYaw {
             yaw_rad: truth.yaw_rad,
         }];
+        if step == 300 {
+            let (_, held) = filter.tile_sharing();
+            filter.reserve_tiles(held);
+        }
         let before = ALLOCATIONS.load(Ordering::SeqCst);
         let summary = filter.step(&cmd, &imu, &sonar);
         let made = ALLOCATIONS.load(Ordering::SeqCst) - before;
-        if step >= 800 {
+        if step >= 400 {
             counted += made;
             resampled += usize::from(summary.resampled);
         }

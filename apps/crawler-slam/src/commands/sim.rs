@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use sim::{RouteConfig, SimCrawler, Trajectory, World, default_world, generate_route};
+use sim::{Operator, RouteConfig, SimCrawler, Trajectory, World, default_world, generate_route};
 use slam_core::map_export::to_map_server;
 use slam_core::{GridConfig, Pose2};
 use std::path::Path;
@@ -13,6 +13,11 @@ use crate::filter_spec::{FilterSpec, parse_filter_spec};
 use crate::run_config::RunConfig;
 use crate::session::Session;
 use crate::sim_source::SimSource;
+
+/// Largest correction the simulated operator adds to a planned step: translation in metres.
+const OPERATOR_MAX_CORRECTION_M: f64 = 0.03;
+/// Largest correction the simulated operator adds to a planned step: rotation in radians (5 deg).
+const OPERATOR_MAX_CORRECTION_RAD: f64 = 0.087;
 
 /// Runs the subcommand.
 pub fn run(args: SimArgs) -> Result<()> {
@@ -95,7 +100,22 @@ pub fn run(args: SimArgs) -> Result<()> {
             )
             .expect("valid template"),
         );
-        for command in trajectory.cycle(steps) {
+        let mut operator = (!args.open_loop).then(|| {
+            Operator::new(
+                &trajectory,
+                start,
+                steps,
+                OPERATOR_MAX_CORRECTION_M,
+                OPERATOR_MAX_CORRECTION_RAD,
+            )
+        });
+        for planned in trajectory.cycle(steps) {
+            let command = match &mut operator {
+                Some(op) => op
+                    .next_command(&session.source.crawler.true_pose(), &planned)
+                    .unwrap_or(planned),
+                None => planned,
+            };
             session.step(command)?;
             progress.inc(1);
         }
