@@ -132,9 +132,8 @@ fn bad_input_fails_with_a_clear_message() {
 
     let o = run(&["sim", "--headless", "--start", "1,2"]);
     assert!(!o.status.success());
-    for o in [&o] {
-        assert!(!stderr(o).contains("panicked"), "{}", stderr(o));
-    }
+    assert!(stderr(&o).contains("X,Y,YAW"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
 }
 
 #[test]
@@ -187,5 +186,36 @@ fn saved_maps_open_as_map_server_maps() {
         std::fs::read_to_string(dir.path().join("config.toml"))
             .unwrap()
             .contains("[filter.beam]")
+    );
+}
+
+/// Issue 2's acceptance run: on the loop world, 900 steps, seed 1, the likelihood-field filter's
+/// ATE is at most half of dead reckoning's.
+#[test]
+fn likelihood_field_halves_dead_reckoning_on_the_loop() {
+    let world = repo("worlds/loop.toml");
+    let r = report(
+        &[
+            "sim",
+            "--headless",
+            "--world",
+            world.to_str().unwrap(),
+            "--steps",
+            "900",
+            "--seed",
+            "1",
+            "--filter",
+            "likelihood-field:100",
+            "--filter",
+            "beam:100",
+        ],
+        None,
+    );
+    let dr = r["dead_reckoning"]["ate_rmse_m"].as_f64().unwrap();
+    let lf = r["filters"][0]["ate_rmse_m"].as_f64().unwrap();
+    assert_eq!(r["collisions"], 0);
+    assert!(
+        lf <= 0.5 * dr,
+        "likelihood field ATE {lf:.3} m vs dead reckoning {dr:.3} m"
     );
 }
