@@ -11,9 +11,11 @@
 //!   walls seen at a glancing angle (specular reflection). The default clears the whole cone: the
 //!   simulated sonar returns the nearest echo inside its cone, so everything short of it is free.
 //!
-//! Measured on the loop world, 2560 steps, 3 seeds (`docs/experiments.md`): symmetric, unclamped
-//! evidence like the seed's (+0.4/-0.4) keeps a map F1 of 0.34 (recall 0.30: walls erased), these
-//! defaults 0.67 (recall 0.78).
+//! Measured on the loop world, 2560 steps (four laps), 100 particles: symmetric, unclamped evidence
+//! like the seed's (+0.4/-0.4) ends with a map F1 of 0.34 and recall 0.30 on seed 1 (walls erased,
+//! ATE 0.90 m), these defaults with F1 0.54, recall 0.58 (ATE 0.18 m); medians over seeds 1-3:
+//! F1 0.34 against 0.67. `scripts/wall_erasure_figure.py` draws both maps into
+//! `docs/figures/wall-erasure.png`.
 
 use crate::cell::Cell;
 use crate::occupancy_grid::OccupancyGrid;
