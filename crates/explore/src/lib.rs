@@ -1,7 +1,64 @@
-//! # explore (placeholder)
+//! # explore
 //!
-//! Will hold autonomous exploration: frontier detection, the closest frontier by region growing,
-//! obstacle inflation, D* Lite planning and PID waypoint following, working on the best particle's
-//! map. Nothing is implemented yet: the crate exists so that the workspace has its final shape and
-//! its dependency rules (slam-core only; not sim, not crawler-io) are checked from day one.
+//! Autonomous exploration for the crawler (report 5.4), on the estimated map of the best particle
+//! from the estimated pose:
+//!
+//! - [`nav_grid`]: a dense three-valued snapshot of the tiled [`OccupancyGrid`](slam_core::OccupancyGrid)
+//!   over its written bounds, on which everything else plans;
+//! - [`inflation`]: obstacles grown by the robot's radius plus a margin (a disc), and the way out
+//!   when the estimated pose lies inside an inflated obstacle;
+//! - [`frontier`]: free cells next to unknown cells, grouped into frontiers with a size;
+//! - [`region_growing`]: the closest frontier by path (Dijkstra-ordered region growing);
+//! - [`dstar_lite`]: D* Lite (Koenig and Likhachev 2002) with incremental repair;
+//! - [`pid`]: the seed's PID on the heading error and a waypoint follower;
+//! - [`explorer`]: the loop that ties them together, one command per call, and always says why it
+//!   stops.
+//!
+//! The dense arrays share one indexing scheme, [`grid_window`]. The crate depends on `slam-core`
+//! only.
+//!
+//! ```
+//! use explore::{ExploreConfig, ExploreDecision, Explorer};
+//! use slam_core::tile::TilePool;
+//! use slam_core::{Cell, GridConfig, OccupancyGrid, Pose2};
+//!
+//! // A 1 m x 1 m free square walled in, fully mapped except a strip of unknown at its east end.
+//! let pool = TilePool::new(16);
+//! let mut map = OccupancyGrid::new(&GridConfig::default());
+//! for ix in -1..=20 {
+//!     for iy in -1..=20 {
+//!         let wall = ix == -1 || iy == -1 || ix == 20 || iy == 20;
+//!         if ix < 16 || wall {
+//!             map.set_log_odds(Cell::new(ix, iy), if wall { 3.0 } else { -2.0 }, &pool);
+//!         }
+//!     }
+//! }
+//! let mut explorer = Explorer::new(ExploreConfig::default());
+//! let pose = Pose2::new(0.2, 0.5, 0.0);
+//! match explorer.next_command(&map, &pose) {
+//!     ExploreDecision::Move(cmd) => assert!(cmd.dx_m > 0.0), // heads east, to the unknown strip
+//!     ExploreDecision::Stop(reason) => panic!("stopped: {reason}"),
+//! }
+//! assert_eq!(explorer.frontiers().len(), 1);
+//! ```
 #![deny(missing_docs)]
+
+pub mod dstar_lite;
+pub mod explorer;
+pub mod frontier;
+pub mod grid_window;
+pub mod inflation;
+pub mod nav_grid;
+pub mod pid;
+pub mod region_growing;
+
+pub use dstar_lite::{DStarLite, PlannerError};
+pub use explorer::{
+    ExploreConfig, ExploreDecision, Explorer, Mode, SetAside, SetAsideReason, StopReason,
+};
+pub use frontier::{Adjacency, Frontier, detect_frontiers};
+pub use grid_window::GridWindow;
+pub use inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
+pub use nav_grid::{NavCell, NavGrid};
+pub use pid::{HeadingPid, PidConfig, Steer, WaypointFollower};
+pub use region_growing::{FrontierReach, NoFrontierReached, closest_frontier};

@@ -1,0 +1,364 @@
+//! D* Lite (Koenig and Likhachev 2002, the optimized version of Figure 4, with the key modifier
+//! `km`) on the 8-connected grid.
+//!
+//! The search runs backwards from the goal, so the goal stays fixed while the start moves with the
+//! robot ([`DStarLite::update_start`]) and changed cells are repaired incrementally
+//! ([`DStarLite::update_cells`]): only vertices whose shortest distance to the goal changed are
+//! expanded again, instead of searching from scratch.
+//!
+//! Graph: one vertex per cell of a dense [`GridWindow`]; an edge between 8-neighbours costs 1
+//! (straight) or sqrt 2 (diagonal) when both cells are traversable, and a diagonal edge also needs
+//! both orthogonal cells it brushes to be traversable (no corner cutting); otherwise the edge costs
+//! infinity. The heuristic is the octile distance, which is consistent for these costs.
+//!
+//! Deviations from the paper, both for simplicity and neither affecting the result:
+//! - When cells change, the right-hand side of every vertex whose outgoing edges changed (the
+//!   changed cell and its 8 neighbours) is recomputed from its successors, instead of the paper's
+//!   case split on the old and new edge cost.
+//! - `km` is advanced on every start move (`km += h(s_last, s_start)`, `s_last = s_start`), not
+//!   only when edge costs change; this keeps every queued key a lower bound of the current key.
+//! - The priority queue is a binary heap with lazy deletion: an entry is live while it matches the
+//!   key recorded for its vertex.
+
+use crate::grid_window::{GridWindow, MOVES, octile_distance};
+use slam_core::Cell;
+use std::cmp::{Ordering, Reverse};
+use std::collections::BinaryHeap;
+use std::f64::consts::SQRT_2;
+
+/// A D* Lite priority: `[min(g, rhs) + h(s_start, s) + km; min(g, rhs)]`, compared
+/// lexicographically.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Key(f64, f64);
+
+impl Eq for Key {}
+
+impl PartialOrd for Key {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Key {
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.0
+            .total_cmp(&other.0)
+            .then_with(|| self.1.total_cmp(&other.1))
+    }
+}
+
+/// An incremental shortest-path planner from a moving start to a fixed goal.
+#[derive(Debug, Clone)]
+pub struct DStarLite {
+    window: GridWindow,
+    traversable: Vec<bool>,
+    g: Vec<f64>,
+    rhs: Vec<f64>,
+    queued: Vec<Option<Key>>,
+    heap: BinaryHeap<Reverse<(Key, usize)>>,
+    start: usize,
+    last: usize,
+    goal: usize,
+    km: f64,
+    expansions_total: u64,
+    expansions_last: u64,
+}
+
+/// Why a planner could not be built.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlannerError {
+    /// The traversability mask's length differs from the window's cell count.
+    MaskSize {
+        /// Cells in the window.
+        expected: usize,
+        /// Length of the mask given.
+        actual: usize,
+    },
+    /// The start or goal cell lies outside the window.
+    OutsideWindow(Cell),
+}
+
+impl std::fmt::Display for PlannerError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PlannerError::MaskSize { expected, actual } => write!(
+                f,
+                "traversability mask has {actual} cells, the window {expected}"
+            ),
+            PlannerError::OutsideWindow(c) => {
+                write!(
+                    f,
+                    "cell ({}, {}) lies outside the planning window",
+                    c.ix, c.iy
+                )
+            }
+        }
+    }
+}
+
+impl std::error::Error for PlannerError {}
+
+impl DStarLite {
+    /// A planner over `window` with row-major `traversable` cells, planning from `start` to `goal`;
+    /// runs the initial search.
+    pub fn new(
+        window: GridWindow,
+        traversable: Vec<bool>,
+        start: Cell,
+        goal: Cell,
+    ) -> Result<Self, PlannerError> {
+        if traversable.len() != window.len() {
+            return Err(PlannerError::MaskSize {
+                expected: window.len(),
+                actual: traversable.len(),
+            });
+        }
+        let s = window
+            .index(start)
+            .ok_or(PlannerError::OutsideWindow(start))?;
+        let t = window
+            .index(goal)
+            .ok_or(PlannerError::OutsideWindow(goal))?;
+        let n = window.len();
+        let mut planner = Self {
+            window,
+            traversable,
+            g: vec![f64::INFINITY; n],
+            rhs: vec![f64::INFINITY; n],
+            queued: vec![None; n],
+            heap: BinaryHeap::new(),
+            start: s,
+            last: s,
+            goal: t,
+            km: 0.0,
+            expansions_total: 0,
+            expansions_last: 0,
+        };
+        planner.rhs[t] = 0.0;
+        let key = Key(planner.h(s, t), 0.0);
+        planner.queued[t] = Some(key);
+        planner.heap.push(Reverse((key, t)));
+        planner.compute_shortest_path();
+        Ok(planner)
+    }
+
+    /// The planning window.
+    pub fn window(&self) -> &GridWindow {
+        &self.window
+    }
+
+    /// The traversability the planner currently assumes (row-major).
+    pub fn traversable(&self) -> &[bool] {
+        &self.traversable
+    }
+
+    /// The current start cell.
+    pub fn start(&self) -> Cell {
+        self.window.cell_at(self.start)
+    }
+
+    /// The goal cell.
+    pub fn goal(&self) -> Cell {
+        self.window.cell_at(self.goal)
+    }
+
+    /// Moves the start (the robot moved) and repairs the plan. A start outside the window is
+    /// refused with an error and leaves the planner unchanged.
+    pub fn update_start(&mut self, start: Cell) -> Result<(), PlannerError> {
+        let s = self
+            .window
+            .index(start)
+            .ok_or(PlannerError::OutsideWindow(start))?;
+        if s != self.start {
+            self.km += self.h(self.last, s);
+            self.last = s;
+            self.start = s;
+        }
+        self.compute_shortest_path();
+        Ok(())
+    }
+
+    /// Applies changed cells, `(cell, traversable)`, and repairs the plan incrementally. Cells
+    /// outside the window and entries that change nothing are ignored.
+    pub fn update_cells(&mut self, changes: &[(Cell, bool)]) {
+        let mut affected = Vec::new();
+        for &(cell, traversable) in changes {
+            let Some(i) = self.window.index(cell) else {
+                continue;
+            };
+            if self.traversable[i] == traversable {
+                continue;
+            }
+            self.traversable[i] = traversable;
+            affected.push(i);
+            affected.extend(
+                MOVES
+                    .iter()
+                    .filter_map(|&(dx, dy)| self.window.step(i, dx, dy)),
+            );
+        }
+        affected.sort_unstable();
+        affected.dedup();
+        for u in affected {
+            if u != self.goal {
+                self.rhs[u] = self.best_successor(u).1;
+            }
+            self.update_vertex(u);
+        }
+        self.compute_shortest_path();
+    }
+
+    /// The cost of the shortest path from start to goal in cells (1 per straight move, sqrt 2 per
+    /// diagonal), or `None` when the goal cannot be reached.
+    pub fn path_cost(&self) -> Option<f64> {
+        if !self.traversable[self.start] || !self.traversable[self.goal] {
+            return None;
+        }
+        let c = self.rhs[self.start];
+        c.is_finite().then_some(c)
+    }
+
+    /// The shortest path from the start (first) to the goal (last), or `None` when there is none
+    /// (goal or start blocked, or walled off).
+    pub fn path(&self) -> Option<Vec<Cell>> {
+        self.path_cost()?;
+        let mut path = vec![self.window.cell_at(self.start)];
+        let mut u = self.start;
+        while u != self.goal {
+            let (next, cost) = self.best_successor(u);
+            if !cost.is_finite() || path.len() > self.window.len() {
+                return None;
+            }
+            u = next;
+            path.push(self.window.cell_at(u));
+        }
+        Some(path)
+    }
+
+    /// Vertex expansions (vertices made consistent or underconsistent) since construction.
+    pub fn expansions_total(&self) -> u64 {
+        self.expansions_total
+    }
+
+    /// Vertex expansions of the most recent search or repair.
+    pub fn expansions_last(&self) -> u64 {
+        self.expansions_last
+    }
+
+    fn h(&self, a: usize, b: usize) -> f64 {
+        octile_distance(self.window.cell_at(a), self.window.cell_at(b))
+    }
+
+    /// The edge from `u` by `(dx, dy)`: the neighbour and the edge cost (infinite when blocked).
+    #[inline]
+    fn edge(&self, u: usize, dx: i32, dy: i32) -> Option<(usize, f64)> {
+        let v = self.window.step(u, dx, dy)?;
+        let t = &self.traversable;
+        let mut open = t[u] && t[v];
+        let diagonal = dx != 0 && dy != 0;
+        if diagonal && open {
+            // Both corner cells exist because u and v do.
+            let a = self.window.step(u, dx, 0).expect("corner inside");
+            let b = self.window.step(u, 0, dy).expect("corner inside");
+            open = t[a] && t[b];
+        }
+        let cost = match (open, diagonal) {
+            (false, _) => f64::INFINITY,
+            (true, false) => 1.0,
+            (true, true) => SQRT_2,
+        };
+        Some((v, cost))
+    }
+
+    /// `argmin_{s'} c(u, s') + g(s')` and its value (first minimum in [`MOVES`] order).
+    fn best_successor(&self, u: usize) -> (usize, f64) {
+        let mut best = (u, f64::INFINITY);
+        for &(dx, dy) in &MOVES {
+            if let Some((v, c)) = self.edge(u, dx, dy) {
+                let total = c + self.g[v];
+                if total < best.1 {
+                    best = (v, total);
+                }
+            }
+        }
+        best
+    }
+
+    fn key(&self, s: usize) -> Key {
+        let m = self.g[s].min(self.rhs[s]);
+        Key(m + self.h(self.start, s) + self.km, m)
+    }
+
+    fn update_vertex(&mut self, u: usize) {
+        if self.g[u] != self.rhs[u] {
+            let k = self.key(u);
+            if self.queued[u] != Some(k) {
+                self.queued[u] = Some(k);
+                self.heap.push(Reverse((k, u)));
+            }
+        } else {
+            self.queued[u] = None;
+        }
+    }
+
+    /// The live top of the queue, dropping stale heap entries.
+    fn top(&mut self) -> Option<(Key, usize)> {
+        while let Some(&Reverse((k, u))) = self.heap.peek() {
+            if self.queued[u] == Some(k) {
+                return Some((k, u));
+            }
+            self.heap.pop();
+        }
+        None
+    }
+
+    fn compute_shortest_path(&mut self) {
+        self.expansions_last = 0;
+        while let Some((k_old, u)) = self.top() {
+            let start_key = self.key(self.start);
+            if k_old >= start_key && self.rhs[self.start] <= self.g[self.start] {
+                break;
+            }
+            self.heap.pop();
+            self.queued[u] = None;
+            let k_new = self.key(u);
+            if k_old < k_new {
+                self.queued[u] = Some(k_new);
+                self.heap.push(Reverse((k_new, u)));
+            } else if self.g[u] > self.rhs[u] {
+                self.expansions_last += 1;
+                self.g[u] = self.rhs[u];
+                for &(dx, dy) in &MOVES {
+                    let Some((s, c)) = self.edge(u, dx, dy) else {
+                        continue;
+                    };
+                    if !c.is_finite() {
+                        continue;
+                    }
+                    if s != self.goal {
+                        self.rhs[s] = self.rhs[s].min(c + self.g[u]);
+                    }
+                    self.update_vertex(s);
+                }
+            } else {
+                self.expansions_last += 1;
+                let g_old = self.g[u];
+                self.g[u] = f64::INFINITY;
+                for &(dx, dy) in &MOVES {
+                    let Some((s, c)) = self.edge(u, dx, dy) else {
+                        continue;
+                    };
+                    if !c.is_finite() {
+                        continue;
+                    }
+                    if s != self.goal && self.rhs[s] == c + g_old {
+                        self.rhs[s] = self.best_successor(s).1;
+                    }
+                    self.update_vertex(s);
+                }
+                self.update_vertex(u);
+            }
+        }
+        self.expansions_total += self.expansions_last;
+    }
+}

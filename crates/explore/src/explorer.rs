@@ -1,0 +1,549 @@
+//! The exploration loop of report 5.4 as a state machine called once per step.
+//!
+//! Each search: snapshot the map ([`NavGrid`]), mark the robot's footprint free, inflate obstacles
+//! ([`InflatedGrid`]), detect frontiers, then
+//! 1. if the pose lies inside an inflated obstacle, walk the shortest way to the nearest traversable
+//!    cell first ([`nearest_traversable`]);
+//! 2. find the closest frontier by path ([`closest_frontier`]);
+//! 3. if the robot already stands within reach of it, turn on the spot so the sonars sweep it;
+//!    if its goal cell is next to the robot (`direct_walk_cells`), walk straight to it with the PID;
+//!    otherwise plan with [`DStarLite`], reusing the planner while the goal and the window stay the
+//!    same (the new inflated grid is compared to the planner's and only changed cells are fed in);
+//! 4. follow the path with the [`WaypointFollower`] for at most `steps_per_plan` commands (the
+//!    caller measures and updates the filter after each), then search again.
+//!
+//! A goal whose path cost has not shrunk for `no_progress_attempts` searches in a row (including
+//! looking around on arrival while the frontier persists), or that D* Lite finds unreachable, is
+//! set aside: frontier cells within `set_aside_radius_m` of it are ignored from then on, and the
+//! reason is recorded ([`Explorer::set_aside`]). Every stop carries a [`StopReason`].
+
+use crate::dstar_lite::DStarLite;
+use crate::frontier::{Adjacency, Frontier, detect_frontiers};
+use crate::grid_window::{STRAIGHT_COST, octile_distance};
+use crate::inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
+use crate::nav_grid::NavGrid;
+use crate::pid::{PidConfig, Steer, WaypointFollower};
+use crate::region_growing::{NoFrontierReached, closest_frontier};
+use serde::{Deserialize, Serialize};
+use slam_core::{Cell, MotionCommand, OccupancyGrid, Pose2};
+
+/// Parameters of the exploration loop.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExploreConfig {
+    /// Radius of the robot's footprint, metres (default 0.08, the crawler's).
+    pub robot_radius_m: f64,
+    /// Clearance added to the radius for obstacle inflation, metres (default 0.05).
+    pub inflation_margin_m: f64,
+    /// Which neighbours of a free cell are checked for unknown ones (default `four`).
+    pub frontier_adjacency: Adjacency,
+    /// Frontiers with fewer cells are ignored (default 3).
+    pub min_frontier_cells: usize,
+    /// A traversable cell within this distance of a frontier cell is a goal cell of that frontier,
+    /// metres (default 0.15; frontier cells along walls lie inside the inflation).
+    pub frontier_reach_m: f64,
+    /// A goal cell within this many cells (octile distance) of the robot is walked to straight
+    /// with the PID, without planning (default 2.0).
+    pub direct_walk_cells: f64,
+    /// Commands issued from one plan before the frontier search runs again (default 5, the seed's
+    /// five steps).
+    pub steps_per_plan: u32,
+    /// Consecutive searches without the goal's path cost shrinking by at least a cell before the
+    /// goal is set aside (default 6: six 15-degree looks sweep the four sonars over every
+    /// direction).
+    pub no_progress_attempts: u32,
+    /// Frontier cells within this distance of a set-aside goal are ignored, metres (default 0.3).
+    pub set_aside_radius_m: f64,
+    /// Step budget: after this many commands the explorer stops with `StepBudget` (default
+    /// 100000).
+    pub max_steps: u64,
+    /// Unknown cells added around the map's written bounds in the planning snapshot (default 2).
+    pub nav_margin_cells: u32,
+    /// Point-based navigation: step length, turn limit, tolerance and PID gains.
+    pub pid: PidConfig,
+}
+
+impl Default for ExploreConfig {
+    fn default() -> Self {
+        Self {
+            robot_radius_m: 0.08,
+            inflation_margin_m: 0.05,
+            frontier_adjacency: Adjacency::Four,
+            min_frontier_cells: 3,
+            frontier_reach_m: 0.15,
+            direct_walk_cells: 2.0,
+            steps_per_plan: 5,
+            no_progress_attempts: 6,
+            set_aside_radius_m: 0.3,
+            max_steps: 100_000,
+            nav_margin_cells: 2,
+            pid: PidConfig::default(),
+        }
+    }
+}
+
+/// What the robot should do next.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ExploreDecision {
+    /// Execute this command, then measure and update the filter.
+    Move(MotionCommand),
+    /// Exploration is over, for this reason.
+    Stop(StopReason),
+}
+
+/// Why exploration stopped. Once stopped, the explorer keeps returning the same reason.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// No frontier (of the minimum size) is left: the reachable space is mapped.
+    Explored,
+    /// Frontiers remain, but none can be reached by the inflated robot (e.g. they lie behind a gap
+    /// narrower than the robot).
+    UnreachableFrontiersRemain {
+        /// Number of frontiers left, set-aside ones included.
+        count: usize,
+    },
+    /// Frontiers remain, but every reachable one was set aside because going there did not make
+    /// progress (it persisted while the robot stood next to it, or the robot could not approach).
+    NoProgress {
+        /// Number of frontiers left, set-aside ones included.
+        count: usize,
+    },
+    /// The step budget (`max_steps`) was used up.
+    StepBudget {
+        /// Commands issued.
+        steps: u64,
+    },
+    /// The caller reported a collision ([`Explorer::report_collision`]).
+    Collision,
+    /// The robot's cell is inside an inflated obstacle and no traversable cell can be reached from
+    /// it over known-free cells.
+    Trapped,
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StopReason::Explored => write!(f, "explored: no frontiers left"),
+            StopReason::UnreachableFrontiersRemain { count } => {
+                write!(f, "{count} frontier(s) remain but none is reachable")
+            }
+            StopReason::NoProgress { count } => write!(
+                f,
+                "{count} frontier(s) remain; the reachable ones were set aside for lack of progress"
+            ),
+            StopReason::StepBudget { steps } => {
+                write!(f, "step budget used up after {steps} steps")
+            }
+            StopReason::Collision => write!(f, "collision reported"),
+            StopReason::Trapped => {
+                write!(
+                    f,
+                    "trapped inside an inflated obstacle with no way to free space"
+                )
+            }
+        }
+    }
+}
+
+/// Why a goal was set aside.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SetAsideReason {
+    /// Region growing reached it but D* Lite found no path.
+    Unreachable,
+    /// Its path cost did not shrink for `no_progress_attempts` searches in a row.
+    NoProgress,
+}
+
+/// A goal set aside, with the reason.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SetAside {
+    /// The goal cell; frontier cells within `set_aside_radius_m` of it are ignored.
+    pub cell: Cell,
+    /// Why.
+    pub reason: SetAsideReason,
+    /// The step count when it was set aside.
+    pub at_step: u64,
+}
+
+/// What the explorer is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Not yet started, or between searches.
+    Idle,
+    /// Leaving an inflated obstacle for the nearest traversable cell.
+    Escape,
+    /// Walking straight to a goal next to the robot.
+    Direct,
+    /// Following a D* Lite path.
+    Planned,
+    /// Turning on the spot at a goal so the sonars sweep the frontier.
+    LookAround,
+    /// Stopped.
+    Stopped,
+}
+
+/// The goal being pursued and how its path cost developed.
+#[derive(Debug, Clone, Copy)]
+struct Target {
+    goal: Cell,
+    best_cost: u32,
+    stalls: u32,
+}
+
+/// The result of one search.
+enum Search {
+    /// The follower holds fresh waypoints.
+    Follow,
+    /// Issue this command (looking around).
+    Command(MotionCommand),
+    /// A goal was set aside; search again.
+    Retry,
+    /// Stop.
+    Stop(StopReason),
+}
+
+/// Searches per call before giving up (each extra search sets a goal aside or arrives at one).
+const MAX_SEARCHES_PER_CALL: usize = 64;
+
+/// Autonomous exploration: call [`next_command`](Self::next_command) once per step.
+#[derive(Debug, Clone)]
+pub struct Explorer {
+    config: ExploreConfig,
+    follower: WaypointFollower,
+    mode: Mode,
+    steps: u64,
+    steps_since_search: u32,
+    collision: bool,
+    stopped: Option<StopReason>,
+    frontiers: Vec<Frontier>,
+    goal: Option<Cell>,
+    path: Vec<Cell>,
+    target: Option<Target>,
+    planner: Option<DStarLite>,
+    set_aside: Vec<SetAside>,
+    nav: Option<NavGrid>,
+    inflated: Option<InflatedGrid>,
+    searches: u64,
+}
+
+impl Explorer {
+    /// An explorer that has not moved yet.
+    pub fn new(config: ExploreConfig) -> Self {
+        Self {
+            follower: WaypointFollower::new(config.pid.clone()),
+            config,
+            mode: Mode::Idle,
+            steps: 0,
+            steps_since_search: 0,
+            collision: false,
+            stopped: None,
+            frontiers: Vec::new(),
+            goal: None,
+            path: Vec::new(),
+            target: None,
+            planner: None,
+            set_aside: Vec::new(),
+            nav: None,
+            inflated: None,
+            searches: 0,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ExploreConfig {
+        &self.config
+    }
+
+    /// Tells the explorer the robot collided; the next call stops with [`StopReason::Collision`].
+    pub fn report_collision(&mut self) {
+        self.collision = true;
+    }
+
+    /// The next command from the estimated `map` and `pose`, or the reason to stop.
+    pub fn next_command(&mut self, map: &OccupancyGrid, pose: &Pose2) -> ExploreDecision {
+        if let Some(reason) = self.stopped {
+            return ExploreDecision::Stop(reason);
+        }
+        if self.collision {
+            return self.stop(StopReason::Collision);
+        }
+        if self.steps >= self.config.max_steps {
+            return self.stop(StopReason::StepBudget { steps: self.steps });
+        }
+        let following = matches!(self.mode, Mode::Escape | Mode::Direct | Mode::Planned);
+        if following
+            && self.steps_since_search < self.config.steps_per_plan
+            && let Steer::Move(cmd) = self.follower.step(pose)
+        {
+            return self.emit(cmd);
+        }
+        for _ in 0..MAX_SEARCHES_PER_CALL {
+            match self.search(map, pose) {
+                Search::Follow => {
+                    if let Steer::Move(cmd) = self.follower.step(pose) {
+                        return self.emit(cmd);
+                    }
+                    // Already at the last waypoint: the next search sees no progress.
+                }
+                Search::Command(cmd) => return self.emit(cmd),
+                Search::Retry => {}
+                Search::Stop(reason) => return self.stop(reason),
+            }
+        }
+        let count = self.frontiers.len();
+        self.stop(StopReason::NoProgress { count })
+    }
+
+    /// The frontiers found by the last search (set-aside cells excluded).
+    pub fn frontiers(&self) -> &[Frontier] {
+        &self.frontiers
+    }
+
+    /// The goal cell being pursued, if any.
+    pub fn goal(&self) -> Option<Cell> {
+        self.goal
+    }
+
+    /// The last planned path (D* Lite, escape or direct), from the robot's cell to the goal.
+    pub fn path(&self) -> &[Cell] {
+        &self.path
+    }
+
+    /// The goals set aside so far, with reasons.
+    pub fn set_aside(&self) -> &[SetAside] {
+        &self.set_aside
+    }
+
+    /// What the explorer is doing.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// Commands issued so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Frontier searches run so far.
+    pub fn searches(&self) -> u64 {
+        self.searches
+    }
+
+    /// The reason exploration stopped, once it has.
+    pub fn stop_reason(&self) -> Option<StopReason> {
+        self.stopped
+    }
+
+    /// The planning snapshot of the last search.
+    pub fn nav_grid(&self) -> Option<&NavGrid> {
+        self.nav.as_ref()
+    }
+
+    /// The inflated grid of the last search.
+    pub fn inflated(&self) -> Option<&InflatedGrid> {
+        self.inflated.as_ref()
+    }
+
+    /// Node expansions of the current D* Lite planner: `(total, last search or repair)`.
+    pub fn planner_expansions(&self) -> Option<(u64, u64)> {
+        self.planner
+            .as_ref()
+            .map(|p| (p.expansions_total(), p.expansions_last()))
+    }
+
+    fn emit(&mut self, cmd: MotionCommand) -> ExploreDecision {
+        self.steps += 1;
+        self.steps_since_search += 1;
+        ExploreDecision::Move(cmd)
+    }
+
+    fn stop(&mut self, reason: StopReason) -> ExploreDecision {
+        self.stopped = Some(reason);
+        self.mode = Mode::Stopped;
+        self.follower.clear();
+        ExploreDecision::Stop(reason)
+    }
+
+    fn is_set_aside(&self, cell: Cell, radius_cells: f64) -> bool {
+        let r2 = radius_cells * radius_cells;
+        self.set_aside.iter().any(|s| {
+            let dx = (s.cell.ix - cell.ix) as f64;
+            let dy = (s.cell.iy - cell.iy) as f64;
+            dx * dx + dy * dy <= r2
+        })
+    }
+
+    fn put_aside(&mut self, cell: Cell, reason: SetAsideReason) {
+        self.set_aside.push(SetAside {
+            cell,
+            reason,
+            at_step: self.steps,
+        });
+        self.target = None;
+        self.planner = None;
+        self.goal = None;
+    }
+
+    /// The reason to stop when no frontier can be pursued; `unreachable` counts frontiers that
+    /// exist (not set aside) but cannot be reached.
+    fn final_reason(&self, nav: &NavGrid, unreachable: usize) -> StopReason {
+        let all = detect_frontiers(
+            nav,
+            self.config.frontier_adjacency,
+            self.config.min_frontier_cells,
+            |_| false,
+        );
+        let count = all.len().max(unreachable);
+        if count == 0 {
+            StopReason::Explored
+        } else if unreachable == 0
+            && self
+                .set_aside
+                .iter()
+                .any(|s| s.reason == SetAsideReason::NoProgress)
+        {
+            StopReason::NoProgress { count }
+        } else {
+            StopReason::UnreachableFrontiersRemain { count }
+        }
+    }
+
+    fn search(&mut self, map: &OccupancyGrid, pose: &Pose2) -> Search {
+        self.searches += 1;
+        self.steps_since_search = 0;
+        let c = &self.config;
+        let geometry = *map.geometry();
+        let res = geometry.resolution_m();
+        let robot = geometry.cell_of(pose.x_m, pose.y_m);
+        let mut nav = NavGrid::from_map(map, &[robot], c.nav_margin_cells);
+        nav.mark_footprint_free(robot, c.robot_radius_m / res);
+        let inflated = InflatedGrid::new(
+            &nav,
+            inflation_radius_cells(c.robot_radius_m, c.inflation_margin_m, res),
+        );
+        let aside_cells = c.set_aside_radius_m / res;
+        let reach_cells = c.frontier_reach_m / res;
+        self.frontiers =
+            detect_frontiers(&nav, c.frontier_adjacency, c.min_frontier_cells, |cell| {
+                self.is_set_aside(cell, aside_cells)
+            });
+
+        let result = if !inflated.is_traversable(robot) {
+            match nearest_traversable(&nav, &inflated, robot) {
+                Some(path) => {
+                    self.mode = Mode::Escape;
+                    self.follower.set_path(&path[1..], &geometry);
+                    self.goal = path.last().copied();
+                    self.path = path;
+                    Search::Follow
+                }
+                None => Search::Stop(StopReason::Trapped),
+            }
+        } else {
+            self.pursue_frontier(&nav, &inflated, robot, reach_cells)
+        };
+        self.nav = Some(nav);
+        self.inflated = Some(inflated);
+        result
+    }
+
+    fn pursue_frontier(
+        &mut self,
+        nav: &NavGrid,
+        inflated: &InflatedGrid,
+        robot: Cell,
+        reach_cells: f64,
+    ) -> Search {
+        let reach = match closest_frontier(inflated, &self.frontiers, robot, reach_cells) {
+            Ok(reach) => reach,
+            Err(NoFrontierReached::NoFrontiers) => return Search::Stop(self.final_reason(nav, 0)),
+            Err(NoFrontierReached::Unreachable { count }) => {
+                return Search::Stop(self.final_reason(nav, count));
+            }
+            Err(NoFrontierReached::StartNotTraversable) => {
+                unreachable!("the start was checked to be traversable")
+            }
+        };
+        let goal = reach.goal;
+
+        // Progress bookkeeping: the same goal (within a cell) must get closer by a cell.
+        match &mut self.target {
+            Some(t) if octile_distance(t.goal, goal) <= 1.5 => {
+                if reach.path_cost + STRAIGHT_COST <= t.best_cost {
+                    t.best_cost = reach.path_cost;
+                    t.stalls = 0;
+                } else {
+                    t.stalls += 1;
+                }
+                t.goal = goal;
+            }
+            _ => {
+                self.target = Some(Target {
+                    goal,
+                    best_cost: reach.path_cost,
+                    stalls: 0,
+                });
+                self.follower.clear();
+            }
+        }
+        if self
+            .target
+            .is_some_and(|t| t.stalls >= self.config.no_progress_attempts)
+        {
+            self.put_aside(goal, SetAsideReason::NoProgress);
+            return Search::Retry;
+        }
+        self.goal = Some(goal);
+
+        if reach.path_cost == 0 {
+            // Standing within reach of the frontier: turn so the sonars sweep it.
+            self.mode = Mode::LookAround;
+            self.path = vec![robot];
+            self.steps_since_search = self.config.steps_per_plan;
+            return Search::Command(MotionCommand::new(0.0, 0.0, self.config.pid.max_turn_rad));
+        }
+        let geometry = slam_core::CellGeometry::new(nav.resolution_m());
+        if octile_distance(robot, goal) <= self.config.direct_walk_cells {
+            self.mode = Mode::Direct;
+            self.path = vec![robot, goal];
+            self.follower.set_path(&[goal], &geometry);
+            return Search::Follow;
+        }
+
+        let window = *inflated.window();
+        let reusable = self
+            .planner
+            .as_ref()
+            .is_some_and(|p| p.goal() == goal && *p.window() == window);
+        if reusable {
+            let planner = self.planner.as_mut().expect("checked");
+            let changes: Vec<(Cell, bool)> = planner
+                .traversable()
+                .iter()
+                .zip(inflated.traversable())
+                .enumerate()
+                .filter(|(_, (old, new))| old != new)
+                .map(|(i, (_, new))| (window.cell_at(i), *new))
+                .collect();
+            planner.update_cells(&changes);
+            planner
+                .update_start(robot)
+                .expect("the robot's cell is inside the window");
+        } else {
+            self.planner =
+                DStarLite::new(window, inflated.traversable().to_vec(), robot, goal).ok();
+        }
+        match self.planner.as_ref().and_then(DStarLite::path) {
+            Some(path) => {
+                self.mode = Mode::Planned;
+                self.follower.set_path(&path[1..], &geometry);
+                self.path = path;
+                Search::Follow
+            }
+            None => {
+                self.put_aside(goal, SetAsideReason::Unreachable);
+                Search::Retry
+            }
+        }
+    }
+}

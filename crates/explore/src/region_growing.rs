@@ -1,0 +1,128 @@
+//! The closest frontier *by path*: region growing from the robot over traversable cells.
+//!
+//! The seed grows a region from the robot's cell over non-obstacle cells until it touches a
+//! frontier (report 5.4). Plain breadth-first growth on an 8-connected grid measures distance in
+//! moves, which makes a diagonal as cheap as a straight step; here the region grows as a Dijkstra
+//! search with integer costs 10 (straight) and 14 (diagonal, ~10 sqrt 2), no corner cutting, so
+//! "closest" means shortest path within 4 % of the Euclidean path length. Growth stops at the first
+//! *goal cell*: a traversable cell within `reach_cells` of a frontier cell (frontier cells often lie
+//! in a wall's inflation; the seed likewise expands the frontiers before the search).
+
+use crate::frontier::Frontier;
+use crate::grid_window::{DIAGONAL_COST, STRAIGHT_COST, disc_offsets};
+use crate::inflation::InflatedGrid;
+use slam_core::Cell;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+/// The frontier the grown region reached first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FrontierReach {
+    /// Index of the frontier in the slice given to [`closest_frontier`].
+    pub frontier: usize,
+    /// The traversable goal cell reached (within reach of that frontier).
+    pub goal: Cell,
+    /// Path cost in tenths of a cell (10 per straight move, 14 per diagonal).
+    pub path_cost: u32,
+    /// Number of cells taken out of the queue (the grown region's size).
+    pub expanded: usize,
+}
+
+impl FrontierReach {
+    /// The path length in metres on a grid of `resolution_m`.
+    pub fn path_length_m(&self, resolution_m: f64) -> f64 {
+        self.path_cost as f64 / STRAIGHT_COST as f64 * resolution_m
+    }
+}
+
+/// Why no frontier was reached.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NoFrontierReached {
+    /// There are no frontiers at all.
+    NoFrontiers,
+    /// The start cell is not traversable (inside an inflated obstacle, unknown, or off the grid):
+    /// leave it first with [`nearest_traversable`](crate::inflation::nearest_traversable).
+    StartNotTraversable,
+    /// Frontiers exist, but the region stopped growing before touching any of them.
+    Unreachable {
+        /// Number of frontiers that exist.
+        count: usize,
+    },
+}
+
+/// For every cell of the inflated grid, the index of the first frontier (in slice order) it is a
+/// goal cell of, or `u32::MAX`: traversable cells within `reach_cells` of a frontier cell.
+pub fn goal_cells(inflated: &InflatedGrid, frontiers: &[Frontier], reach_cells: f64) -> Vec<u32> {
+    let window = *inflated.window();
+    let offsets = disc_offsets(reach_cells);
+    let mut goal = vec![u32::MAX; window.len()];
+    for (k, frontier) in frontiers.iter().enumerate() {
+        for &c in &frontier.cells {
+            let Some(i) = window.index(c) else { continue };
+            for &(dx, dy) in &offsets {
+                if let Some(j) = window.step(i, dx, dy)
+                    && inflated.traversable()[j]
+                    && goal[j] == u32::MAX
+                {
+                    goal[j] = k as u32;
+                }
+            }
+        }
+    }
+    goal
+}
+
+/// Grows a region from `start` over traversable cells until it reaches a goal cell of one of the
+/// `frontiers` (see [`goal_cells`]); the result is the frontier closest to `start` by path.
+///
+/// Ties between equally distant goal cells are broken by cell index, so the result is
+/// deterministic.
+pub fn closest_frontier(
+    inflated: &InflatedGrid,
+    frontiers: &[Frontier],
+    start: Cell,
+    reach_cells: f64,
+) -> Result<FrontierReach, NoFrontierReached> {
+    if frontiers.is_empty() {
+        return Err(NoFrontierReached::NoFrontiers);
+    }
+    let window = *inflated.window();
+    let Some(s) = window.index(start).filter(|&s| inflated.traversable()[s]) else {
+        return Err(NoFrontierReached::StartNotTraversable);
+    };
+    let goal = goal_cells(inflated, frontiers, reach_cells);
+    let passable = inflated.traversable();
+    let mut dist = vec![u32::MAX; window.len()];
+    let mut heap = BinaryHeap::new();
+    let mut expanded = 0;
+    dist[s] = 0;
+    heap.push(Reverse((0u32, s)));
+    while let Some(Reverse((d, u))) = heap.pop() {
+        if d > dist[u] {
+            continue;
+        }
+        expanded += 1;
+        if goal[u] != u32::MAX {
+            return Ok(FrontierReach {
+                frontier: goal[u] as usize,
+                goal: window.cell_at(u),
+                path_cost: d,
+                expanded,
+            });
+        }
+        for (n, diagonal) in window.moves(u, passable) {
+            let nd = d + if diagonal {
+                DIAGONAL_COST
+            } else {
+                STRAIGHT_COST
+            };
+            if nd < dist[n] {
+                dist[n] = nd;
+                heap.push(Reverse((nd, n)));
+            }
+        }
+    }
+    Err(NoFrontierReached::Unreachable {
+        count: frontiers.len(),
+    })
+}
