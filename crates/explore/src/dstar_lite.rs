@@ -11,6 +11,13 @@
 //! both orthogonal cells it brushes to be traversable (no corner cutting); otherwise the edge costs
 //! infinity. The heuristic is the octile distance, which is consistent for these costs.
 //!
+//! Costs are exact integers: a straight move costs [`UNIT`] = 10^9 and a diagonal
+//! [`DIAGONAL`] = round(sqrt 2 * 10^9). With floating-point costs, `km` and the heuristic pick up
+//! rounding errors that break the ties D* Lite's termination test relies on (a queued vertex whose
+//! key equals the start's key up to 1e-14 ends the search early and leaves a stale path); with
+//! integers every comparison is exact. The rounding of sqrt 2 (below 5e-10 per diagonal) is far
+//! below the smallest cost difference between distinct paths on grids of practical size.
+//!
 //! Deviations from the paper, both for simplicity and neither affecting the result:
 //! - When cells change, the right-hand side of every vertex whose outgoing edges changed (the
 //!   changed cell and its 8 neighbours) is recomputed from its successors, instead of the paper's
@@ -20,46 +27,36 @@
 //! - The priority queue is a binary heap with lazy deletion: an entry is live while it matches the
 //!   key recorded for its vertex.
 
-use crate::grid_window::{GridWindow, MOVES, octile_distance};
+use crate::grid_window::{GridWindow, MOVES};
 use slam_core::Cell;
-use std::cmp::{Ordering, Reverse};
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
-use std::f64::consts::SQRT_2;
+
+/// Cost of a straight move (one cell) in the planner's integer units.
+pub const UNIT: u64 = 1_000_000_000;
+/// Cost of a diagonal move: sqrt 2 cells, rounded to the integer unit.
+pub const DIAGONAL: u64 = 1_414_213_562;
+/// An infinite cost (blocked edge, unreached vertex).
+const INF: u64 = u64::MAX;
 
 /// A D* Lite priority: `[min(g, rhs) + h(s_start, s) + km; min(g, rhs)]`, compared
 /// lexicographically.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Key(f64, f64);
-
-impl Eq for Key {}
-
-impl PartialOrd for Key {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl Ord for Key {
-    fn cmp(&self, other: &Self) -> Ordering {
-        self.0
-            .total_cmp(&other.0)
-            .then_with(|| self.1.total_cmp(&other.1))
-    }
-}
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct Key(u64, u64);
 
 /// An incremental shortest-path planner from a moving start to a fixed goal.
 #[derive(Debug, Clone)]
 pub struct DStarLite {
     window: GridWindow,
     traversable: Vec<bool>,
-    g: Vec<f64>,
-    rhs: Vec<f64>,
+    g: Vec<u64>,
+    rhs: Vec<u64>,
     queued: Vec<Option<Key>>,
     heap: BinaryHeap<Reverse<(Key, usize)>>,
     start: usize,
     last: usize,
     goal: usize,
-    km: f64,
+    km: u64,
     expansions_total: u64,
     expansions_last: u64,
 }
@@ -123,19 +120,19 @@ impl DStarLite {
         let mut planner = Self {
             window,
             traversable,
-            g: vec![f64::INFINITY; n],
-            rhs: vec![f64::INFINITY; n],
+            g: vec![INF; n],
+            rhs: vec![INF; n],
             queued: vec![None; n],
             heap: BinaryHeap::new(),
             start: s,
             last: s,
             goal: t,
-            km: 0.0,
+            km: 0,
             expansions_total: 0,
             expansions_last: 0,
         };
-        planner.rhs[t] = 0.0;
-        let key = Key(planner.h(s, t), 0.0);
+        planner.rhs[t] = 0;
+        let key = Key(planner.h(s, t), 0);
         planner.queued[t] = Some(key);
         planner.heap.push(Reverse((key, t)));
         planner.compute_shortest_path();
@@ -215,7 +212,7 @@ impl DStarLite {
             return None;
         }
         let c = self.rhs[self.start];
-        c.is_finite().then_some(c)
+        (c != INF).then(|| c as f64 / UNIT as f64)
     }
 
     /// The shortest path from the start (first) to the goal (last), or `None` when there is none
@@ -226,7 +223,7 @@ impl DStarLite {
         let mut u = self.start;
         while u != self.goal {
             let (next, cost) = self.best_successor(u);
-            if !cost.is_finite() || path.len() > self.window.len() {
+            if cost == INF || path.len() > self.window.len() {
                 return None;
             }
             u = next;
@@ -245,13 +242,18 @@ impl DStarLite {
         self.expansions_last
     }
 
-    fn h(&self, a: usize, b: usize) -> f64 {
-        octile_distance(self.window.cell_at(a), self.window.cell_at(b))
+    /// Octile distance in integer units.
+    fn h(&self, a: usize, b: usize) -> u64 {
+        let (ca, cb) = (self.window.cell_at(a), self.window.cell_at(b));
+        let dx = ca.ix.abs_diff(cb.ix) as u64;
+        let dy = ca.iy.abs_diff(cb.iy) as u64;
+        let (lo, hi) = (dx.min(dy), dx.max(dy));
+        (hi - lo) * UNIT + lo * DIAGONAL
     }
 
     /// The edge from `u` by `(dx, dy)`: the neighbour and the edge cost (infinite when blocked).
     #[inline]
-    fn edge(&self, u: usize, dx: i32, dy: i32) -> Option<(usize, f64)> {
+    fn edge(&self, u: usize, dx: i32, dy: i32) -> Option<(usize, u64)> {
         let v = self.window.step(u, dx, dy)?;
         let t = &self.traversable;
         let mut open = t[u] && t[v];
@@ -263,19 +265,19 @@ impl DStarLite {
             open = t[a] && t[b];
         }
         let cost = match (open, diagonal) {
-            (false, _) => f64::INFINITY,
-            (true, false) => 1.0,
-            (true, true) => SQRT_2,
+            (false, _) => INF,
+            (true, false) => UNIT,
+            (true, true) => DIAGONAL,
         };
         Some((v, cost))
     }
 
     /// `argmin_{s'} c(u, s') + g(s')` and its value (first minimum in [`MOVES`] order).
-    fn best_successor(&self, u: usize) -> (usize, f64) {
-        let mut best = (u, f64::INFINITY);
+    fn best_successor(&self, u: usize) -> (usize, u64) {
+        let mut best = (u, INF);
         for &(dx, dy) in &MOVES {
             if let Some((v, c)) = self.edge(u, dx, dy) {
-                let total = c + self.g[v];
+                let total = c.saturating_add(self.g[v]);
                 if total < best.1 {
                     best = (v, total);
                 }
@@ -286,7 +288,11 @@ impl DStarLite {
 
     fn key(&self, s: usize) -> Key {
         let m = self.g[s].min(self.rhs[s]);
-        Key(m + self.h(self.start, s) + self.km, m)
+        Key(
+            m.saturating_add(self.h(self.start, s))
+                .saturating_add(self.km),
+            m,
+        )
     }
 
     fn update_vertex(&mut self, u: usize) {
@@ -332,26 +338,26 @@ impl DStarLite {
                     let Some((s, c)) = self.edge(u, dx, dy) else {
                         continue;
                     };
-                    if !c.is_finite() {
+                    if c == INF {
                         continue;
                     }
                     if s != self.goal {
-                        self.rhs[s] = self.rhs[s].min(c + self.g[u]);
+                        self.rhs[s] = self.rhs[s].min(c.saturating_add(self.g[u]));
                     }
                     self.update_vertex(s);
                 }
             } else {
                 self.expansions_last += 1;
                 let g_old = self.g[u];
-                self.g[u] = f64::INFINITY;
+                self.g[u] = INF;
                 for &(dx, dy) in &MOVES {
                     let Some((s, c)) = self.edge(u, dx, dy) else {
                         continue;
                     };
-                    if !c.is_finite() {
+                    if c == INF {
                         continue;
                     }
-                    if s != self.goal && self.rhs[s] == c + g_old {
+                    if s != self.goal && self.rhs[s] == c.saturating_add(g_old) {
                         self.rhs[s] = self.best_successor(s).1;
                     }
                     self.update_vertex(s);
@@ -360,5 +366,61 @@ impl DStarLite {
             }
         }
         self.expansions_total += self.expansions_last;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    impl DStarLite {
+        /// The first vertex breaking `rhs = min(c + g)` or (outside the queue) `g = rhs`.
+        fn invariant_violation(&self) -> Option<String> {
+            for u in 0..self.window.len() {
+                if u != self.goal {
+                    let best = self.best_successor(u).1;
+                    if best != self.rhs[u] {
+                        return Some(format!("rhs({u}) = {} but min = {best}", self.rhs[u]));
+                    }
+                }
+                if self.queued[u].is_none() && self.g[u] != self.rhs[u] {
+                    return Some(format!("{u} inconsistent and not queued"));
+                }
+                if let Some(k) = self.queued[u]
+                    && !self.heap.iter().any(|Reverse(e)| *e == (k, u))
+                {
+                    return Some(format!("{u} queued without a heap entry"));
+                }
+            }
+            None
+        }
+    }
+
+    #[test]
+    fn invariants_hold_through_edits() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let window = GridWindow::new(Cell::new(0, 0), 12, 12);
+        for case in 0..200 {
+            let mut free: Vec<bool> = (0..144).map(|_| !rng.random_bool(0.25)).collect();
+            let start = window.cell_at(rng.random_range(0..144));
+            let goal = window.cell_at(rng.random_range(0..144));
+            let mut p = DStarLite::new(window, free.clone(), start, goal).unwrap();
+            assert_eq!(p.invariant_violation(), None, "case {case} initial");
+            for round in 0..10 {
+                let s = window.cell_at(rng.random_range(0..144));
+                p.update_start(s).unwrap();
+                assert_eq!(p.invariant_violation(), None, "case {case}/{round} start");
+                let mut changes = Vec::new();
+                for _ in 0..3 {
+                    let i = rng.random_range(0..144);
+                    free[i] = !free[i];
+                    changes.push((window.cell_at(i), free[i]));
+                }
+                p.update_cells(&changes);
+                assert_eq!(p.invariant_violation(), None, "case {case}/{round} edit");
+            }
+        }
     }
 }
