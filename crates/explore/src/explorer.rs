@@ -454,7 +454,7 @@ impl Explorer {
         robot: Cell,
         reach_cells: f64,
     ) -> Search {
-        let reach = match closest_frontier(inflated, &self.frontiers, robot, reach_cells) {
+        let reach = match closest_frontier(nav, inflated, &self.frontiers, robot, reach_cells) {
             Ok(reach) => reach,
             Err(NoFrontierReached::NoFrontiers) => return Search::Stop(self.final_reason(nav, 0)),
             Err(NoFrontierReached::Unreachable { count }) => {

@@ -5,12 +5,14 @@
 //! moves, which makes a diagonal as cheap as a straight step; here the region grows as a Dijkstra
 //! search with integer costs 10 (straight) and 14 (diagonal, ~10 sqrt 2), no corner cutting, so
 //! "closest" means shortest path within 4 % of the Euclidean path length. Growth stops at the first
-//! *goal cell*: a traversable cell within `reach_cells` of a frontier cell (frontier cells often lie
-//! in a wall's inflation; the seed likewise expands the frontiers before the search).
+//! *goal cell*: a traversable cell within `reach_cells` of a frontier cell, measured over free cells
+//! (frontier cells often lie in a wall's inflation; the seed likewise expands the frontiers before
+//! the search).
 
 use crate::frontier::Frontier;
-use crate::grid_window::{DIAGONAL_COST, STRAIGHT_COST, disc_offsets};
+use crate::grid_window::{DIAGONAL_COST, STRAIGHT_COST};
 use crate::inflation::InflatedGrid;
+use crate::nav_grid::{NavCell, NavGrid};
 use slam_core::Cell;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -50,26 +52,56 @@ pub enum NoFrontierReached {
     },
 }
 
-/// For every cell of the inflated grid, the index of the first frontier (in slice order) it is a
-/// goal cell of, or `u32::MAX`: traversable cells within `reach_cells` of a frontier cell.
-pub fn goal_cells(inflated: &InflatedGrid, frontiers: &[Frontier], reach_cells: f64) -> Vec<u32> {
+/// For every cell of the grid, the index of the frontier it is a goal cell of, or `u32::MAX`:
+/// traversable cells within `reach_cells` of a frontier cell, measured along 8-connected moves over
+/// known-free cells (costs 1 and 1.4, no corner cutting), so a goal never lies across a wall from its
+/// frontier. Where frontiers compete, the nearest wins (ties: lower index).
+pub fn goal_cells(
+    nav: &NavGrid,
+    inflated: &InflatedGrid,
+    frontiers: &[Frontier],
+    reach_cells: f64,
+) -> Vec<u32> {
     let window = *inflated.window();
-    let offsets = disc_offsets(reach_cells);
-    let mut goal = vec![u32::MAX; window.len()];
+    let limit = (reach_cells.max(0.0) * STRAIGHT_COST as f64 + 1e-6) as u32;
+    let free: Vec<bool> = nav.cells().iter().map(|c| *c == NavCell::Free).collect();
+    let mut label = vec![u32::MAX; window.len()];
+    let mut dist = vec![u32::MAX; window.len()];
+    let mut heap = BinaryHeap::new();
     for (k, frontier) in frontiers.iter().enumerate() {
         for &c in &frontier.cells {
-            let Some(i) = window.index(c) else { continue };
-            for &(dx, dy) in &offsets {
-                if let Some(j) = window.step(i, dx, dy)
-                    && inflated.traversable()[j]
-                    && goal[j] == u32::MAX
-                {
-                    goal[j] = k as u32;
-                }
+            if let Some(i) = window.index(c)
+                && dist[i] != 0
+            {
+                dist[i] = 0;
+                label[i] = k as u32;
+                heap.push(Reverse((0u32, k as u32, i)));
             }
         }
     }
-    goal
+    while let Some(Reverse((d, k, u))) = heap.pop() {
+        if d > dist[u] || (d == dist[u] && k != label[u]) {
+            continue;
+        }
+        for (n, diagonal) in window.moves(u, &free) {
+            let nd = d + if diagonal {
+                DIAGONAL_COST
+            } else {
+                STRAIGHT_COST
+            };
+            if nd <= limit && (nd, k) < (dist[n], label[n]) {
+                dist[n] = nd;
+                label[n] = k;
+                heap.push(Reverse((nd, k, n)));
+            }
+        }
+    }
+    for (l, t) in label.iter_mut().zip(inflated.traversable()) {
+        if !t {
+            *l = u32::MAX;
+        }
+    }
+    label
 }
 
 /// Grows a region from `start` over traversable cells until it reaches a goal cell of one of the
@@ -78,6 +110,7 @@ pub fn goal_cells(inflated: &InflatedGrid, frontiers: &[Frontier], reach_cells: 
 /// Ties between equally distant goal cells are broken by cell index, so the result is
 /// deterministic.
 pub fn closest_frontier(
+    nav: &NavGrid,
     inflated: &InflatedGrid,
     frontiers: &[Frontier],
     start: Cell,
@@ -90,7 +123,7 @@ pub fn closest_frontier(
     let Some(s) = window.index(start).filter(|&s| inflated.traversable()[s]) else {
         return Err(NoFrontierReached::StartNotTraversable);
     };
-    let goal = goal_cells(inflated, frontiers, reach_cells);
+    let goal = goal_cells(nav, inflated, frontiers, reach_cells);
     let passable = inflated.traversable();
     let mut dist = vec![u32::MAX; window.len()];
     let mut heap = BinaryHeap::new();

@@ -1,0 +1,272 @@
+//! Frontier detection, inflation, the way out of an inflated obstacle and region growing on small
+//! hand-made grids.
+
+use explore::region_growing::goal_cells;
+use explore::{
+    Adjacency, GridWindow, InflatedGrid, NavCell, NavGrid, NoFrontierReached, closest_frontier,
+    detect_frontiers, inflation_radius_cells, nearest_traversable,
+};
+use slam_core::Cell;
+use std::collections::BTreeSet;
+
+const RES: f64 = 0.05;
+
+fn frontier_cells(nav: &NavGrid, adjacency: Adjacency, min: usize) -> Vec<BTreeSet<(i32, i32)>> {
+    detect_frontiers(nav, adjacency, min, |_| false)
+        .iter()
+        .map(|f| f.cells.iter().map(|c| (c.ix, c.iy)).collect())
+        .collect()
+}
+
+#[test]
+fn frontier_cells_one_by_one() {
+    // Row 0 is the top (iy = 4); the lower-left character is cell (0, 0).
+    let nav = NavGrid::from_rows(
+        Cell::new(0, 0),
+        RES,
+        &[
+            "#####?", // iy 4
+            "#...??", // iy 3
+            "#....?", // iy 2
+            "#....?", // iy 1
+            "######", // iy 0
+        ],
+    );
+    let four = frontier_cells(&nav, Adjacency::Four, 1);
+    assert_eq!(four, vec![BTreeSet::from([(3, 3), (4, 2), (4, 1)])]);
+    // 8-adjacency adds (3, 2), whose diagonal neighbour (4, 3) is unknown.
+    let eight = frontier_cells(&nav, Adjacency::Eight, 1);
+    assert_eq!(
+        eight,
+        vec![BTreeSet::from([(3, 3), (4, 2), (4, 1), (3, 2)])]
+    );
+    // Size filter.
+    assert_eq!(frontier_cells(&nav, Adjacency::Four, 3).len(), 1);
+    assert!(frontier_cells(&nav, Adjacency::Four, 4).is_empty());
+    // Size and centroid.
+    let f = &detect_frontiers(&nav, Adjacency::Four, 1, |_| false)[0];
+    assert_eq!(f.size(), 3);
+    let (cx, cy) = f.centroid_m;
+    assert!((cx - (3.5 + 4.5 + 4.5) / 3.0 * RES).abs() < 1e-12);
+    assert!((cy - (3.5 + 2.5 + 1.5) / 3.0 * RES).abs() < 1e-12);
+    // Excluded cells split the frontier.
+    let split = detect_frontiers(&nav, Adjacency::Four, 1, |c| c == Cell::new(4, 2));
+    assert_eq!(split.len(), 2);
+}
+
+#[test]
+fn frontiers_group_by_eight_connectivity() {
+    let nav = NavGrid::from_rows(
+        Cell::new(-3, -2),
+        RES,
+        &[
+            "#########",
+            "#?.....?#", // unknown cells in three corners
+            "#.......#",
+            "#.......#",
+            "#.......#",
+            "#.......#",
+            "#?......#",
+            "#########",
+        ],
+    );
+    let f = frontier_cells(&nav, Adjacency::Four, 1);
+    assert_eq!(f.len(), 3, "{f:?}");
+    // Each corner unknown cell makes two frontier cells, diagonal to each other: one group.
+    assert!(f.iter().all(|g| g.len() == 2));
+    // Unknown outside the grid counts: the whole rim of an all-free grid is one frontier.
+    let open = NavGrid::from_rows(Cell::new(0, 0), RES, &["...", "...", "..."]);
+    assert_eq!(frontier_cells(&open, Adjacency::Four, 1)[0].len(), 8);
+}
+
+#[test]
+fn inflation_radius_is_exact_on_a_single_obstacle() {
+    let r = inflation_radius_cells(0.08, 0.05, RES);
+    assert!((r - 2.6).abs() < 1e-12);
+    let window = GridWindow::new(Cell::new(-6, -6), 13, 13);
+    let wall = Cell::new(0, 0);
+    let nav = NavGrid::from_fn(window, RES, |c| {
+        if c == wall {
+            NavCell::Occupied
+        } else {
+            NavCell::Free
+        }
+    });
+    let inflated = InflatedGrid::new(&nav, r);
+    let mut blocked = 0;
+    for i in 0..window.len() {
+        let c = window.cell_at(i);
+        let d2 = (c.ix * c.ix + c.iy * c.iy) as f64;
+        assert_eq!(inflated.is_traversable(c), d2 > r * r, "cell {c:?}");
+        assert_eq!(inflated.is_inflated(c), d2 <= r * r, "cell {c:?}");
+        blocked += !inflated.is_traversable(c) as usize;
+    }
+    // d^2 in {0, 1, 2, 4, 5}: 1 + 4 + 4 + 4 + 8 cells.
+    assert_eq!(blocked, 21);
+    // Integer radius: the boundary is included.
+    let inflated = InflatedGrid::new(&nav, 2.0);
+    assert!(!inflated.is_traversable(Cell::new(2, 0)));
+    assert!(inflated.is_traversable(Cell::new(2, 1)));
+    assert!(inflated.is_traversable(Cell::new(3, 0)));
+    // Unknown cells are never traversable, and not inflated.
+    let unknown = NavGrid::from_rows(Cell::new(0, 0), RES, &["?.."]);
+    let inflated = InflatedGrid::new(&unknown, 0.0);
+    assert!(!inflated.is_traversable(Cell::new(0, 0)));
+    assert!(!inflated.is_inflated(Cell::new(0, 0)));
+    assert!(inflated.is_traversable(Cell::new(1, 0)));
+}
+
+#[test]
+fn nearest_free_cell_from_inside_an_inflated_obstacle() {
+    // A wall along iy = 0 with free space above it; the robot stands right next to the wall.
+    let window = GridWindow::new(Cell::new(0, 0), 12, 10);
+    let nav = NavGrid::from_fn(window, RES, |c| {
+        if c.iy == 0 {
+            NavCell::Occupied
+        } else {
+            NavCell::Free
+        }
+    });
+    let inflated = InflatedGrid::new(&nav, 2.6);
+    let start = Cell::new(5, 1);
+    assert!(!inflated.is_traversable(start));
+    let path = nearest_traversable(&nav, &inflated, start).unwrap();
+    assert_eq!(path.first(), Some(&start));
+    // Cells with iy <= 2 are within 2.6 of the wall; iy = 3 is the first free row, straight up.
+    assert_eq!(path, vec![start, Cell::new(5, 2), Cell::new(5, 3)]);
+    // Already traversable: the path is the start alone.
+    assert_eq!(
+        nearest_traversable(&nav, &inflated, Cell::new(5, 6)),
+        Some(vec![Cell::new(5, 6)])
+    );
+    // Never through unknown or walls: a pocket closed by a wall and unknown cells has no way out.
+    let pocket = NavGrid::from_rows(Cell::new(0, 0), RES, &["??????", "?..#..", "??????"]);
+    let inflated = InflatedGrid::new(&pocket, 2.0);
+    assert_eq!(
+        nearest_traversable(&pocket, &inflated, Cell::new(1, 1)),
+        None
+    );
+    // Even from a cell mapped occupied (pose error), the way out is found.
+    let inflated = InflatedGrid::new(&nav, 2.6);
+    let out = nearest_traversable(&nav, &inflated, Cell::new(5, 0)).unwrap();
+    assert_eq!(out.last(), Some(&Cell::new(5, 3)));
+}
+
+/// Free space with a long wall: an unknown patch just behind the wall (close in a straight line,
+/// far by path) and an unknown strip at the bottom (farther in a straight line, close by path).
+fn wall_between() -> NavGrid {
+    let window = GridWindow::new(Cell::new(0, 0), 30, 16);
+    NavGrid::from_fn(window, RES, |c| {
+        if c.ix == 5 && c.iy <= 13 {
+            NavCell::Occupied
+        } else if (7..=9).contains(&c.ix) && (7..=8).contains(&c.iy) {
+            NavCell::Unknown // patch A behind the wall
+        } else if c.iy == 0 && c.ix <= 3 {
+            NavCell::Unknown // strip B below the robot
+        } else if c.ix == 0 || c.ix == 29 || c.iy == 15 || (c.iy == 0 && c.ix > 3) {
+            NavCell::Occupied // closed box around everything else
+        } else {
+            NavCell::Free
+        }
+    })
+}
+
+#[test]
+fn region_growing_picks_the_closest_frontier_by_path_not_by_line() {
+    let nav = wall_between();
+    let inflated = InflatedGrid::new(&nav, 0.0);
+    let frontiers = detect_frontiers(&nav, Adjacency::Four, 1, |_| false);
+    assert_eq!(frontiers.len(), 2);
+    let robot = Cell::new(3, 8);
+    let (rx, ry) = nav.center_m(robot);
+    let line = |k: usize| {
+        let (x, y) = frontiers[k].centroid_m;
+        (x - rx).hypot(y - ry)
+    };
+    let a = frontiers
+        .iter()
+        .position(|f| f.cells.iter().any(|c| c.ix >= 6))
+        .unwrap();
+    let b = 1 - a;
+    assert!(line(a) < line(b), "A must be closer in a straight line");
+    let reach = closest_frontier(&nav, &inflated, &frontiers, robot, 0.0).unwrap();
+    assert_eq!(reach.frontier, b);
+    // B's frontier cells lie on row 1 (above the unknown strip); straight down from (3, 8).
+    assert_eq!(reach.goal, Cell::new(3, 1));
+    assert_eq!(reach.path_cost, 70);
+    assert!((reach.path_length_m(RES) - 0.35).abs() < 1e-12);
+    // Without B, A is found around the wall's end.
+    let only_a = [frontiers[a].clone()];
+    let reach = closest_frontier(&nav, &inflated, &only_a, robot, 0.0).unwrap();
+    assert!(reach.path_cost > 100, "cost {}", reach.path_cost);
+}
+
+#[test]
+fn region_growing_reports_why_nothing_was_reached() {
+    let nav = wall_between();
+    let inflated = InflatedGrid::new(&nav, 0.0);
+    assert_eq!(
+        closest_frontier(&nav, &inflated, &[], Cell::new(3, 8), 0.0),
+        Err(NoFrontierReached::NoFrontiers)
+    );
+    assert_eq!(
+        closest_frontier(&nav, &inflated, &[], Cell::new(5, 5), 0.0),
+        Err(NoFrontierReached::NoFrontiers)
+    );
+    let frontiers = detect_frontiers(&nav, Adjacency::Four, 1, |_| false);
+    assert_eq!(
+        closest_frontier(&nav, &inflated, &frontiers, Cell::new(5, 5), 0.0),
+        Err(NoFrontierReached::StartNotTraversable)
+    );
+    // Frontiers in a closed room next door: they exist but cannot be reached.
+    let rooms = NavGrid::from_rows(
+        Cell::new(0, 0),
+        RES,
+        &[
+            "###########",
+            "#...#....?#",
+            "#...#....?#",
+            "#...#....?#",
+            "###########",
+        ],
+    );
+    let inflated = InflatedGrid::new(&rooms, 0.0);
+    let frontiers = detect_frontiers(&rooms, Adjacency::Four, 1, |_| false);
+    assert_eq!(frontiers.len(), 1);
+    assert_eq!(
+        closest_frontier(&rooms, &inflated, &frontiers, Cell::new(2, 2), 0.0),
+        Err(NoFrontierReached::Unreachable { count: 1 })
+    );
+}
+
+#[test]
+fn goal_cells_reach_around_frontier_cells() {
+    let nav = wall_between();
+    let inflated = InflatedGrid::new(&nav, 0.0);
+    let frontiers = detect_frontiers(&nav, Adjacency::Four, 1, |_| false);
+    let exact = goal_cells(&nav, &inflated, &frontiers, 0.0);
+    let near = goal_cells(&nav, &inflated, &frontiers, 2.0);
+    let count = |g: &[u32]| g.iter().filter(|k| **k != u32::MAX).count();
+    assert!(count(&near) > count(&exact));
+    // Goal cells are traversable and within reach of their frontier.
+    for (i, k) in near.iter().enumerate() {
+        if *k == u32::MAX {
+            continue;
+        }
+        let c = inflated.window().cell_at(i);
+        assert!(inflated.is_traversable(c));
+        assert!(frontiers[*k as usize].cells.iter().any(|f| {
+            let (dx, dy) = (f.ix - c.ix, f.iy - c.iy);
+            dx * dx + dy * dy <= 4
+        }));
+        let of_a = frontiers[*k as usize].cells.iter().any(|f| f.ix >= 6);
+        assert!(
+            !(of_a && c.ix < 5),
+            "goal cell {c:?} across the wall from patch A"
+        );
+    }
+    // Reaching within 2 cells, the robot stops 2 cells short of row 1.
+    let reach = closest_frontier(&nav, &inflated, &frontiers, Cell::new(3, 8), 2.0).unwrap();
+    assert_eq!(reach.goal, Cell::new(3, 3));
+    assert_eq!(reach.path_cost, 50);
+}
