@@ -159,10 +159,8 @@ fn wall_between() -> NavGrid {
     NavGrid::from_fn(window, RES, |c| {
         if c.ix == 5 && c.iy <= 13 {
             NavCell::Occupied
-        } else if (7..=9).contains(&c.ix) && (7..=8).contains(&c.iy) {
-            NavCell::Unknown // patch A behind the wall
-        } else if c.iy == 0 && c.ix <= 3 {
-            NavCell::Unknown // strip B below the robot
+        } else if ((7..=9).contains(&c.ix) && (7..=8).contains(&c.iy)) || (c.iy == 0 && c.ix <= 3) {
+            NavCell::Unknown // patch A behind the wall, strip B below the robot
         } else if c.ix == 0 || c.ix == 29 || c.iy == 15 || (c.iy == 0 && c.ix > 3) {
             NavCell::Occupied // closed box around everything else
         } else {
