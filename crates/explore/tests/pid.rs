@@ -147,11 +147,8 @@ fn follower_walks_a_cell_path_and_skips_reached_waypoints() {
     // Start on the first cell's centre: it is skipped at once.
     let mut pose = Pose2::new(0.025, 0.025, 0.0);
     let mut steps = 0;
-    loop {
-        match follower.step(&pose) {
-            Steer::Move(cmd) => pose = cmd.apply(&pose),
-            Steer::Arrived => break,
-        }
+    while let Steer::Move(cmd) = follower.step(&pose) {
+        pose = cmd.apply(&pose);
         steps += 1;
         assert!(steps < 200, "follower did not finish");
         // Stays near the L-shaped path.

@@ -1,0 +1,248 @@
+//! The explorer on tiny synthetic worlds with a perfect line-of-sight sensor: it maps a two-room
+//! world and stops with `Explored`, and stops with `UnreachableFrontiersRemain` when the second
+//! room lies behind a gap narrower than the robot.
+
+use explore::{ExploreConfig, ExploreDecision, Explorer, StopReason};
+use slam_core::tile::TilePool;
+use slam_core::{Cell, GridConfig, OccupancyGrid, Pose2};
+
+const RES: f64 = 0.05;
+
+/// A true world: cells `0..w x 0..h`, everything outside is wall.
+struct World {
+    w: i32,
+    h: i32,
+    wall: Vec<bool>,
+}
+
+impl World {
+    /// Two rooms side by side, each 1.1 m x 1.1 m inside, joined by a door of `door_cells`.
+    fn two_rooms(door_cells: i32) -> Self {
+        let (w, h) = (46, 24);
+        let mut wall = vec![false; (w * h) as usize];
+        for iy in 0..h {
+            for ix in 0..w {
+                let border = ix == 0 || iy == 0 || ix == w - 1 || iy == h - 1;
+                let lo = h / 2 - door_cells / 2;
+                let divider = ix == 23 && !(lo..lo + door_cells).contains(&iy);
+                wall[(iy * w + ix) as usize] = border || divider;
+            }
+        }
+        Self { w, h, wall }
+    }
+
+    fn is_wall(&self, c: Cell) -> bool {
+        c.ix < 0
+            || c.iy < 0
+            || c.ix >= self.w
+            || c.iy >= self.h
+            || self.wall[(c.iy * self.w + c.ix) as usize]
+    }
+
+    /// True when a disc of `radius_m` at (x, y) overlaps a wall cell.
+    fn collides(&self, x: f64, y: f64, radius_m: f64) -> bool {
+        let c = Cell::new((x / RES).floor() as i32, (y / RES).floor() as i32);
+        let reach = (radius_m / RES).ceil() as i32 + 1;
+        (-reach..=reach).any(|dy| {
+            (-reach..=reach).any(|dx| {
+                let k = Cell::new(c.ix + dx, c.iy + dy);
+                if !self.is_wall(k) {
+                    return false;
+                }
+                let (x0, y0) = (k.ix as f64 * RES, k.iy as f64 * RES);
+                let nx = x.clamp(x0, x0 + RES);
+                let ny = y.clamp(y0, y0 + RES);
+                (nx - x).hypot(ny - y) < radius_m
+            })
+        })
+    }
+
+    /// The perfect sensor: every cell within `range_cells` in line of sight is written to the map
+    /// as free or occupied.
+    fn sense(&self, map: &mut OccupancyGrid, pool: &TilePool, pose: &Pose2, range_cells: i32) {
+        let (px, py) = (pose.x_m / RES, pose.y_m / RES);
+        let origin = Cell::new(px.floor() as i32, py.floor() as i32);
+        for dy in -range_cells..=range_cells {
+            for dx in -range_cells..=range_cells {
+                if dx * dx + dy * dy > range_cells * range_cells {
+                    continue;
+                }
+                let target = Cell::new(origin.ix + dx, origin.iy + dy);
+                let (tx, ty) = (target.ix as f64 + 0.5, target.iy as f64 + 0.5);
+                let n = ((tx - px).hypot(ty - py) * 4.0).ceil() as i32;
+                let visible = (0..n).all(|k| {
+                    let t = k as f64 / n as f64;
+                    let c = Cell::new(
+                        (px + t * (tx - px)).floor() as i32,
+                        (py + t * (ty - py)).floor() as i32,
+                    );
+                    c == target || !self.is_wall(c)
+                });
+                if visible {
+                    let value = if self.is_wall(target) { 3.0 } else { -2.0 };
+                    map.set_log_odds(target, value, pool);
+                }
+            }
+        }
+    }
+
+    fn free_cells(&self) -> impl Iterator<Item = Cell> + '_ {
+        (0..self.h)
+            .flat_map(move |iy| (0..self.w).map(move |ix| Cell::new(ix, iy)))
+            .filter(|c| !self.is_wall(*c))
+    }
+}
+
+struct Run {
+    reason: StopReason,
+    steps: usize,
+    map: OccupancyGrid,
+    explorer: Explorer,
+}
+
+fn explore(world: &World, start: Pose2, max_steps: usize) -> Run {
+    let pool = TilePool::new(64);
+    let mut map = OccupancyGrid::new(&GridConfig::default());
+    let mut explorer = Explorer::new(ExploreConfig::default());
+    let radius = explorer.config().robot_radius_m;
+    let mut pose = start;
+    for steps in 0..max_steps {
+        world.sense(&mut map, &pool, &pose, 12);
+        match explorer.next_command(&map, &pose) {
+            ExploreDecision::Move(cmd) => {
+                let next = cmd.apply(&pose);
+                if world.collides(next.x_m, next.y_m, radius) {
+                    explorer.report_collision();
+                } else {
+                    pose = next;
+                }
+            }
+            ExploreDecision::Stop(reason) => {
+                return Run {
+                    reason,
+                    steps,
+                    map,
+                    explorer,
+                };
+            }
+        }
+    }
+    panic!("no stop within {max_steps} steps");
+}
+
+#[test]
+fn explores_two_rooms_fully_and_stops_with_explored() {
+    let world = World::two_rooms(8);
+    let run = explore(&world, Pose2::new(0.3, 0.6, 0.0), 3000);
+    assert_eq!(
+        run.reason,
+        StopReason::Explored,
+        "after {} steps",
+        run.steps
+    );
+    let (known, total) = world.free_cells().fold((0, 0), |(k, t), c| {
+        (
+            k + (run.map.state(c) == slam_core::CellState::Free) as usize,
+            t + 1,
+        )
+    });
+    let fraction = known as f64 / total as f64;
+    println!(
+        "explored {known}/{total} free cells ({fraction:.3}) in {} steps",
+        run.steps
+    );
+    assert!(fraction > 0.98, "only {fraction} of the free cells mapped");
+    // The second room was visited, not just seen: its far wall is mapped.
+    assert!(run.map.is_occupied(Cell::new(45, 12)));
+    assert!(run.explorer.frontiers().is_empty());
+    assert_eq!(run.explorer.stop_reason(), Some(StopReason::Explored));
+}
+
+#[test]
+fn a_gap_narrower_than_the_robot_leaves_unreachable_frontiers() {
+    let world = World::two_rooms(2);
+    let run = explore(&world, Pose2::new(0.3, 0.6, 0.0), 3000);
+    match run.reason {
+        StopReason::UnreachableFrontiersRemain { count } => assert!(count >= 1),
+        other => panic!("stopped with {other:?} after {} steps", run.steps),
+    }
+    // The robot never squeezed through: the far wall of the second room is unmapped.
+    assert!(!run.map.is_occupied(Cell::new(45, 12)));
+}
+
+#[test]
+fn collisions_and_the_step_budget_stop_with_their_reason() {
+    let world = World::two_rooms(8);
+    let pool = TilePool::new(16);
+    let mut map = OccupancyGrid::new(&GridConfig::default());
+    let pose = Pose2::new(0.3, 0.6, 0.0);
+    world.sense(&mut map, &pool, &pose, 12);
+    let mut explorer = Explorer::new(ExploreConfig {
+        max_steps: 1,
+        ..ExploreConfig::default()
+    });
+    assert!(matches!(
+        explorer.next_command(&map, &pose),
+        ExploreDecision::Move(_)
+    ));
+    assert_eq!(
+        explorer.next_command(&map, &pose),
+        ExploreDecision::Stop(StopReason::StepBudget { steps: 1 })
+    );
+    // The reason sticks.
+    assert_eq!(
+        explorer.next_command(&map, &pose),
+        ExploreDecision::Stop(StopReason::StepBudget { steps: 1 })
+    );
+    let mut explorer = Explorer::new(ExploreConfig::default());
+    explorer.report_collision();
+    assert_eq!(
+        explorer.next_command(&map, &pose),
+        ExploreDecision::Stop(StopReason::Collision)
+    );
+}
+
+#[test]
+fn a_pose_inside_an_inflated_obstacle_first_escapes_to_free_space() {
+    let world = World::two_rooms(8);
+    let pool = TilePool::new(16);
+    let mut map = OccupancyGrid::new(&GridConfig::default());
+    // 7 cm from the west wall's face: inside its 13 cm inflation.
+    let pose = Pose2::new(0.12, 0.6, 0.0);
+    world.sense(&mut map, &pool, &pose, 12);
+    let mut explorer = Explorer::new(ExploreConfig::default());
+    let ExploreDecision::Move(cmd) = explorer.next_command(&map, &pose) else {
+        panic!("expected a move");
+    };
+    assert_eq!(explorer.mode(), explore::Mode::Escape);
+    let inflated = explorer.inflated().unwrap();
+    let goal = explorer.goal().unwrap();
+    assert!(inflated.is_traversable(goal));
+    assert!(!inflated.is_traversable(Cell::new(2, 12)));
+    assert_eq!(goal, Cell::new(3, 12), "nearest free cell straight east");
+    assert!(cmd.dx_m > 0.0 && cmd.dyaw_rad > 0.0, "{cmd:?}"); // east, turning a little north
+    // The whole run from there still explores everything.
+    let run = explore(&world, pose, 3000);
+    assert_eq!(run.reason, StopReason::Explored);
+}
+
+#[test]
+fn the_viewer_sees_frontiers_goal_and_path() {
+    let world = World::two_rooms(8);
+    let pool = TilePool::new(16);
+    let mut map = OccupancyGrid::new(&GridConfig::default());
+    let pose = Pose2::new(0.3, 0.6, 0.0);
+    world.sense(&mut map, &pool, &pose, 12);
+    let mut explorer = Explorer::new(ExploreConfig::default());
+    assert!(matches!(
+        explorer.next_command(&map, &pose),
+        ExploreDecision::Move(_)
+    ));
+    assert!(!explorer.frontiers().is_empty());
+    let goal = explorer.goal().unwrap();
+    assert_eq!(explorer.path().last(), Some(&goal));
+    assert_eq!(explorer.path().first(), Some(&Cell::new(6, 12)));
+    assert_eq!(explorer.mode(), explore::Mode::Planned);
+    let (total, _) = explorer.planner_expansions().unwrap();
+    assert!(total > 0);
+}
