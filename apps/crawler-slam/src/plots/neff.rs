@@ -11,7 +11,9 @@ pub const SIZE: (u32, u32) = (1000, 700);
 /// Plots N_eff (in particles) per step for each `(label, n_eff)` series to the PNG file `path`.
 ///
 /// Filters are coloured in the order given (blue first, as in the other plots); the legend shows
-/// each filter's mean N_eff over its finite values. Use [`plot_neff_fraction`] to compare filters
+/// each filter's mean N_eff over its finite values. N_eff jumps at every resampling, so on runs
+/// longer than 80 steps the raw values are drawn faint under a bold centred moving mean (window
+/// of a fortieth of the run, at most 25 steps; the plot says which). Use [`plot_neff_fraction`] to compare filters
 /// with different particle counts.
 pub fn plot_neff(path: &Path, title: &str, series: &[(&str, &[f64])]) -> Result<()> {
     let series: Vec<(String, Vec<f64>)> = series
@@ -66,7 +68,12 @@ fn draw(
     let steps = series.iter().map(|(_, v)| v.len()).max().unwrap_or(0);
     let data_max = style::finite_range(series.iter().flat_map(|(_, v)| v.iter().copied()))
         .map(|(_, hi)| hi.max(0.0));
-    let top = y_max.or(data_max).filter(|t| *t > 0.0).unwrap_or(1.0) * 1.05;
+    let data_top = y_max.or(data_max).filter(|t| *t > 0.0).unwrap_or(1.0) * 1.05;
+    // Headroom above the data for the legend, so it never hides a line.
+    let legend_px = (26 * series.len() + 30) as f64;
+    let plot_px = (SIZE.1 - 150) as f64;
+    let top = data_top / (1.0 - (legend_px / plot_px).min(0.5));
+    let window = smoothing_window(steps);
 
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE)?;
@@ -100,17 +107,37 @@ fn draw(
             .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
             .label(legend)
             .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2))
+                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
             });
-        let runs = style::finite_runs(values.iter().enumerate().map(|(i, v)| (i as f64, *v)));
-        for run in runs {
-            chart.draw_series(LineSeries::new(run, color.stroke_width(2)))?;
+        let raw = style::finite_runs(values.iter().enumerate().map(|(i, v)| (i as f64, *v)));
+        if window > 1 {
+            for run in raw {
+                chart.draw_series(LineSeries::new(run, color.mix(0.3).stroke_width(1)))?;
+            }
+            let smooth = moving_mean(values, window);
+            for run in
+                style::finite_runs(smooth.into_iter().enumerate().map(|(i, v)| (i as f64, v)))
+            {
+                chart.draw_series(LineSeries::new(run, color.stroke_width(3)))?;
+            }
+        } else {
+            for run in raw {
+                chart.draw_series(LineSeries::new(run, color.stroke_width(2)))?;
+            }
         }
+    }
+    if window > 1 && !series.is_empty() {
+        let note = format!("faint: per step; bold: centred moving mean over {window} steps");
+        chart.plotting_area().strip_coord_spec().draw(&Text::new(
+            note,
+            (12, 12),
+            font(style::TICK_SIZE).color(&style::DEAD_RECKONING),
+        ))?;
     }
     if !series.is_empty() {
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
+            .position(SeriesLabelPosition::UpperRight)
             .margin(12)
             .label_font(font(style::LEGEND_SIZE))
             .background_style(WHITE.mix(0.85))
@@ -124,12 +151,35 @@ fn draw(
     Ok(())
 }
 
-/// A mean with three significant digits or so: `63.2`, `0.412`, `812`.
+/// The width of the moving mean drawn over the raw values: about a fortieth of the run, from 1
+/// (no smoothing, for short runs) to 25 steps.
+fn smoothing_window(steps: usize) -> usize {
+    (steps / 40).clamp(1, 25)
+}
+
+/// The centred moving mean of the finite values within `window` steps (NaN where there are none).
+fn moving_mean(values: &[f64], window: usize) -> Vec<f64> {
+    let half = window / 2;
+    (0..values.len())
+        .map(|i| {
+            let slice = &values[i.saturating_sub(half)..(i + half + 1).min(values.len())];
+            let (sum, n) = slice
+                .iter()
+                .filter(|v| v.is_finite())
+                .fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+            if n == 0 { f64::NAN } else { sum / n as f64 }
+        })
+        .collect()
+}
+
+/// A mean with two or three significant digits: `812`, `63.2`, `7.31`, `0.412`.
 fn format_mean(mean: f64) -> String {
     if mean.abs() >= 100.0 {
         format!("{mean:.0}")
     } else if mean.abs() >= 10.0 {
         format!("{mean:.1}")
+    } else if mean.abs() >= 1.0 {
+        format!("{mean:.2}")
     } else {
         format!("{mean:.3}")
     }
@@ -144,6 +194,15 @@ mod tests {
         (0..n)
             .map(|i| scale * (0.6 + 0.3 * (i as f64 * 0.1 + scale).sin()))
             .collect()
+    }
+
+    #[test]
+    fn moving_mean_is_centred_and_skips_nan() {
+        let m = moving_mean(&[1.0, 2.0, f64::NAN, 4.0, 5.0], 3);
+        assert_eq!(m, vec![1.5, 1.5, 3.0, 4.5, 4.5]);
+        assert!(moving_mean(&[f64::NAN], 3)[0].is_nan());
+        assert_eq!(smoothing_window(30), 1);
+        assert_eq!(smoothing_window(4000), 25);
     }
 
     #[test]
