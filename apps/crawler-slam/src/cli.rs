@@ -17,6 +17,92 @@ pub struct Cli {
 pub enum Command {
     /// Simulate the crawler in a world and run filters on what it senses.
     Sim(SimArgs),
+    /// Evaluate filters headless over worlds x seeds, in parallel, with tables and plots.
+    Batch(BatchArgs),
+}
+
+/// Arguments of `crawler-slam batch`.
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct BatchArgs {
+    /// `merge`: combine shard outputs.
+    #[command(subcommand)]
+    pub command: Option<BatchCommand>,
+    /// The sweep to run.
+    #[command(flatten)]
+    pub run: BatchRunArgs,
+}
+
+/// Subcommands of `batch`.
+#[derive(Debug, Subcommand)]
+pub enum BatchCommand {
+    /// Combine the outputs of `batch --shard K/N` runs into one sweep folder.
+    Merge(MergeArgs),
+}
+
+/// Arguments of `crawler-slam batch merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Where the merged sweep goes.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Overwrite results already in the output folder.
+    #[arg(long)]
+    pub force: bool,
+    /// The shard output folders.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+}
+
+/// Arguments of a `batch` sweep. Anything given here overrides the `--sweep` file.
+#[derive(Debug, Args)]
+pub struct BatchRunArgs {
+    /// A TOML sweep file (worlds, filters, seeds, steps, jobs, [config]); `DIR/config.toml` of an
+    /// earlier sweep reruns it.
+    #[arg(long)]
+    pub sweep: Option<PathBuf>,
+    /// A world to run (repeatable): a TOML world, a map_server YAML, or `embedded`.
+    #[arg(long = "world", value_name = "PATH")]
+    pub worlds: Vec<String>,
+    /// A filter (repeatable), as in `sim`; all run side by side on identical data.
+    #[arg(long = "filter", value_name = "SPEC")]
+    pub filters: Vec<String>,
+    /// Seeds `A..B`, both ends included (`1..6` is six seeds).
+    #[arg(long)]
+    pub seeds: Option<String>,
+    /// Steps per run (default: each world's trajectory length).
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// A trajectory file used for every world instead of the worlds' own.
+    #[arg(long)]
+    pub trajectory: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// TOML overriding the simulator and base filter parameters.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Runs in parallel (default: the number of cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Run only the K-th of N slices of the sweep (`K/N`); merge the slices with `batch merge`.
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Send trajectories open loop (see `sim --open-loop`).
+    #[arg(long)]
+    pub open_loop: bool,
+    /// Explore autonomously instead of following trajectories (see `sim --explore`).
+    #[arg(long, conflicts_with = "open_loop")]
+    pub explore: bool,
+    /// Evaluate against positions only, like a ceiling camera: heading metrics are omitted.
+    #[arg(long)]
+    pub position_only_truth: bool,
+    /// Skip the per-run plots.
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Overwrite results already in the output folder.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Arguments of `crawler-slam sim`.
@@ -43,6 +129,13 @@ pub struct SimArgs {
     /// Steps to run; default: the trajectory's length. A shorter trajectory repeats.
     #[arg(long)]
     pub steps: Option<usize>,
+    /// Explore autonomously (frontiers, D* Lite, PID) on the first filter's map until nothing
+    /// reachable is left unknown; `--steps` is the budget (default 6000).
+    #[arg(long, conflicts_with_all = ["trajectory", "goal", "open_loop"])]
+    pub explore: bool,
+    /// Drive to the point `X,Y` (metres) with the PID on the first filter's estimate.
+    #[arg(long, value_parser = parse_point, allow_hyphen_values = true, conflicts_with_all = ["trajectory", "open_loop"])]
+    pub goal: Option<(f64, f64)>,
     /// Send the trajectory's commands as they are. By default a simulated operator steers the
     /// crawler along the trajectory's reference path by watching its true pose (the commands sent,
     /// corrections included, are the odometry the filters see), so drift does not walk it into walls.
@@ -60,10 +153,24 @@ pub struct SimArgs {
     /// Write the JSON report here.
     #[arg(long)]
     pub report: Option<PathBuf>,
-    /// Write the run's files here: each filter's best map (map_server YAML + PGM), the true,
-    /// dead-reckoning and estimated trajectories (`trajectories.csv`) and the effective config.
+    /// Write the run's folder here: report, trajectories, commands and readings, each filter's best
+    /// map (map_server YAML + PGM), the effective config and plots (`docs/formats.md`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+fn parse_point(s: &str) -> Result<(f64, f64), String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let [x, y] = parts.as_slice() else {
+        return Err(format!("`{s}` is not X,Y (metres)"));
+    };
+    let num = |v: &str| {
+        v.parse::<f64>()
+            .ok()
+            .filter(|f| f.is_finite())
+            .ok_or_else(|| format!("`{v}` is not a number"))
+    };
+    Ok((num(x)?, num(y)?))
 }
 
 fn parse_start(s: &str) -> Result<(f64, f64, f64), String> {

@@ -8,35 +8,60 @@ use slam_core::{Cell, CellState, CrawlerGeometry, OccupancyGrid, Pose2};
 use crate::report::{DeadReckoningReport, FilterReport, RunReport};
 use crate::session::{CrawlerSource, Session};
 
-/// Builds the report of a session with full ground truth. `world` scores the maps; `None` skips it.
+/// How to evaluate a session.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct EvaluationOptions {
+    /// Treat the ground truth as positions only (like the seed's ceiling camera): heading metrics
+    /// are omitted, not faked.
+    pub position_only_truth: bool,
+}
+
+/// Builds the report of a session against its ground truth. `world` scores the maps; `None`
+/// skips map metrics.
 pub fn evaluate<S: CrawlerSource>(
     session: &Session<S>,
     world_name: &str,
     world: Option<&World>,
     seed: u64,
+    options: &EvaluationOptions,
 ) -> RunReport {
     let truth: Vec<Pose2> = session
         .observations
         .iter()
         .filter_map(|o| o.truth)
         .collect();
-    let has_truth = truth.len() == session.observations.len() && !truth.is_empty();
-    let dr = trajectory_errors(&session.dead_reckoning, &truth, true);
+    let has_heading = !options.position_only_truth;
+    let dr = trajectory_errors(&session.dead_reckoning, &truth, has_heading);
     let mut path = vec![session.source.start_pose()];
     path.extend_from_slice(&truth);
     let sensed: Vec<(f64, f64)> = match world {
         Some(w) => sensed_wall_points(w, &path, session.source.geometry()),
         None => Vec::new(),
     };
+    let reachable: Vec<(f64, f64)> = match world {
+        Some(w) => {
+            let g = w.geometry();
+            w.reachable_free_cells(
+                &session.source.start_pose(),
+                session.source.geometry().radius_m,
+            )
+            .into_iter()
+            .map(|c| g.center_of(c))
+            .collect()
+        }
+        None => Vec::new(),
+    };
     let filters = session
         .filters
         .iter()
         .map(|track| {
-            let e = trajectory_errors(&track.estimates, &truth, has_truth);
-            let rpe1 = relative_pose_error(&track.estimates, &truth, 1);
-            let rpe10 = relative_pose_error(&track.estimates, &truth, 10);
+            let e = trajectory_errors(&track.estimates, &truth, has_heading);
+            // RPE needs the true heading to express relative motions; omitted without it.
+            let rpe = |d| relative_pose_error(&track.estimates, &truth, d).filter(|_| has_heading);
+            let (rpe1, rpe10) = (rpe(1), rpe(10));
+            let best_map = &track.filter.best_particle().map;
             let score = match world {
-                Some(w) => score_map(&track.filter.best_particle().map, w, &sensed),
+                Some(w) => score_map(best_map, w, &sensed),
                 None => MapScore::default(),
             };
             let steps = track.estimates.len().max(1) as f64;
@@ -57,6 +82,7 @@ pub fn evaluate<S: CrawlerSource>(
                 map_f1: score.f1,
                 map_precision: score.precision,
                 map_recall: score.recall,
+                free_space_mapped: world.map(|_| free_fraction(best_map, &reachable)),
                 mean_n_eff: track.n_eff.iter().sum::<f64>() / steps,
                 ms_per_step: track.step_time.as_secs_f64() * 1e3 / steps,
             }
@@ -72,7 +98,21 @@ pub fn evaluate<S: CrawlerSource>(
             final_error_m: dr.final_error_m,
         },
         filters,
+        exploration: None,
     }
+}
+
+/// Share of the given true free points that `map` marks free (0 when there are none).
+pub fn free_fraction(map: &OccupancyGrid, free_points: &[(f64, f64)]) -> f64 {
+    if free_points.is_empty() {
+        return 0.0;
+    }
+    let g = map.geometry();
+    let mapped = free_points
+        .iter()
+        .filter(|&&(x, y)| map.state(g.cell_of(x, y)) == CellState::Free)
+        .count();
+    mapped as f64 / free_points.len() as f64
 }
 
 /// Centres of the wall cells that the sonars could sense from the true path.

@@ -33,13 +33,17 @@ pub struct FilterReport {
     pub heading_rmse_rad: Option<f64>,
     /// Sum of the position errors over all steps, metres (the seed's cumulative error).
     pub cumulative_error_m: f64,
-    /// Relative pose error over 1 step: translation (m), rotation (rad).
+    /// Relative pose error over 1 step, translation (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rpe1_m: Option<f64>,
     /// Relative pose error over 1 step, rotation (rad).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rpe1_rad: Option<f64>,
     /// Relative pose error over 10 steps, translation (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rpe10_m: Option<f64>,
     /// Relative pose error over 10 steps, rotation (rad).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rpe10_rad: Option<f64>,
     /// F1 of the best particle's occupied cells against the walls the true path could sense.
     pub map_f1: f64,
@@ -47,10 +51,31 @@ pub struct FilterReport {
     pub map_precision: f64,
     /// Recall of the same map comparison.
     pub map_recall: f64,
+    /// Share of the free space reachable from the start that the best particle's map marks free.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub free_space_mapped: Option<f64>,
     /// Mean effective sample size over the steps.
     pub mean_n_eff: f64,
     /// Mean wall-clock milliseconds per filter step.
     pub ms_per_step: f64,
+}
+
+/// How an exploration (or drive-to-goal) run went.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ExplorationReport {
+    /// Share of the true free space reachable from the start that the first filter's best map
+    /// marks free.
+    pub explored_fraction: f64,
+    /// Length of the true path, metres.
+    pub path_length_m: f64,
+    /// Commands executed.
+    pub steps: usize,
+    /// Moves that ended against an obstacle.
+    pub collisions: usize,
+    /// Why it stopped.
+    pub stop_reason: String,
+    /// `(step, explored_fraction)` every 100 steps.
+    pub coverage: Vec<(usize, f64)>,
 }
 
 /// The report of one run.
@@ -68,6 +93,9 @@ pub struct RunReport {
     pub dead_reckoning: DeadReckoningReport,
     /// One entry per filter, in the order given.
     pub filters: Vec<FilterReport>,
+    /// Exploration results, for `--explore` and `--goal` runs.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub exploration: Option<ExplorationReport>,
 }
 
 impl RunReport {
@@ -92,6 +120,16 @@ impl RunReport {
             "-",
             "-"
         );
+        if let Some(e) = &self.exploration {
+            out += &format!(
+                "exploration: {} | explored {:.1}% of the reachable free space | {} steps, {:.1} m, {} collisions\n",
+                e.stop_reason,
+                100.0 * e.explored_fraction,
+                e.steps,
+                e.path_length_m,
+                e.collisions
+            );
+        }
         for f in &self.filters {
             out += &format!(
                 "{:<34} {:>9.3} {:>9.3} {:>9.4} {:>9.4} {:>7.3} {:>8.1} {:>9.2}\n",

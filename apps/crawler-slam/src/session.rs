@@ -57,6 +57,8 @@ pub struct Session<S: CrawlerSource> {
     pub commands: Vec<MotionCommand>,
     /// Observations after each command.
     pub observations: Vec<Observation>,
+    /// The observation before the first move.
+    pub initial: Observation,
     /// Dead reckoning: the commands integrated from the start pose, after each step.
     pub dead_reckoning: Vec<Pose2>,
     /// Number of moves that ended in a collision.
@@ -91,6 +93,7 @@ impl<S: CrawlerSource> Session<S> {
             filters,
             commands: Vec::new(),
             observations: Vec::new(),
+            initial,
             dead_reckoning: Vec::new(),
             collisions: 0,
         })

@@ -59,6 +59,10 @@ pub struct ExploreConfig {
     pub max_steps: u64,
     /// Unknown cells added around the map's written bounds in the planning snapshot (default 2).
     pub nav_margin_cells: u32,
+    /// Plan through unknown cells, as the seed's D* cost map did (only inflated obstacles block;
+    /// default true). Sonar maps are narrow cones of free space that an inflated robot does not fit
+    /// through; the front sonar sees what lies ahead before the robot walks into it.
+    pub plan_through_unknown: bool,
     /// Point-based navigation: step length, turn limit, tolerance and PID gains.
     pub pid: PidConfig,
 }
@@ -77,6 +81,7 @@ impl Default for ExploreConfig {
             set_aside_radius_m: 0.3,
             max_steps: 100_000,
             nav_margin_cells: 2,
+            plan_through_unknown: true,
             pid: PidConfig::default(),
         }
     }
@@ -417,9 +422,10 @@ impl Explorer {
         let robot = geometry.cell_of(pose.x_m, pose.y_m);
         let mut nav = NavGrid::from_map(map, &[robot], c.nav_margin_cells);
         nav.mark_footprint_free(robot, c.robot_radius_m / res);
-        let inflated = InflatedGrid::new(
+        let inflated = InflatedGrid::with_unknown(
             &nav,
             inflation_radius_cells(c.robot_radius_m, c.inflation_margin_m, res),
+            c.plan_through_unknown,
         );
         let aside_cells = c.set_aside_radius_m / res;
         let reach_cells = c.frontier_reach_m / res;

@@ -3,8 +3,9 @@
 //!
 //! The robot is planned as a point on the inflated grid: a cell is *traversable* when it is known
 //! free and no occupied cell's centre lies within `radius_cells` of its centre (a disc, Euclidean,
-//! centre to centre, boundary included). Unknown cells are never traversable: frontiers border
-//! them, but nothing plans through them. The disc is stamped around every occupied cell from a
+//! centre to centre, boundary included). By default unknown cells are not traversable: frontiers
+//! border them, but nothing plans through them; [`InflatedGrid::with_unknown`] plans through them
+//! optimistically. The disc is stamped around every occupied cell from a
 //! precomputed offset table, which is exact and costs `O(occupied cells x disc area)`.
 //!
 //! When the estimated pose falls inside an inflated obstacle (pose error, or a wall mapped after the
@@ -33,8 +34,17 @@ pub struct InflatedGrid {
 }
 
 impl InflatedGrid {
-    /// Inflates every occupied cell of `nav` by a disc of `radius_cells`.
+    /// Inflates every occupied cell of `nav` by a disc of `radius_cells`; only known-free cells are
+    /// traversable.
     pub fn new(nav: &NavGrid, radius_cells: f64) -> Self {
+        Self::with_unknown(nav, radius_cells, false)
+    }
+
+    /// Like [`InflatedGrid::new`]; with `unknown_traversable` unknown cells outside the inflation
+    /// are traversable too (optimistic planning, as the seed's D* cost map did: only obstacles
+    /// block). Sonar maps are sparse, narrow cones of free space that an inflated robot cannot fit
+    /// through, so exploring with them needs it.
+    pub fn with_unknown(nav: &NavGrid, radius_cells: f64, unknown_traversable: bool) -> Self {
         let window = *nav.window();
         let offsets = disc_offsets(radius_cells);
         let mut inflated = vec![false; window.len()];
@@ -54,7 +64,9 @@ impl InflatedGrid {
             .cells()
             .iter()
             .zip(&inflated)
-            .map(|(c, inf)| *c == NavCell::Free && !inf)
+            .map(|(c, inf)| {
+                !inf && (*c == NavCell::Free || (unknown_traversable && *c == NavCell::Unknown))
+            })
             .collect();
         Self {
             window,

@@ -175,8 +175,10 @@ fn draw(
             .x_label_area_size(if last { 50 } else { 28 })
             .y_label_area_size(85)
             .build_cartesian_2d(x_range.clone(), y_lo..y_hi)?;
+        let y_ticks = style::tick_formatter(y_hi - y_lo, 6);
         let mut mesh = chart.configure_mesh();
         mesh.y_desc(panel.y_desc)
+            .y_label_formatter(&y_ticks)
             .x_label_formatter(&style::step_label)
             .y_labels(6)
             .label_style(font(style::TICK_SIZE))

@@ -84,6 +84,29 @@ pub fn step_label(step: &f64) -> String {
     format!("{step:.0}")
 }
 
+/// A tick label formatter for an axis spanning `span` with about `ticks` labels: as many decimals
+/// as the tick spacing needs, and never "-0.0".
+pub fn tick_formatter(span: f64, ticks: usize) -> impl Fn(&f64) -> String {
+    let step = span.abs() / ticks.max(1) as f64;
+    let decimals = if step > 0.0 && step.is_finite() {
+        (-step.log10()).ceil().clamp(0.0, 6.0) as usize
+    } else {
+        1
+    };
+    move |v: &f64| {
+        let text = format!("{v:.decimals$}");
+        if text
+            .trim_start_matches('-')
+            .chars()
+            .all(|c| c == '0' || c == '.')
+        {
+            text.trim_start_matches('-').to_string()
+        } else {
+            text
+        }
+    }
+}
+
 /// Checks the output path before any drawing, so a bad path fails with a clear message.
 pub fn check_output(path: &Path) -> Result<()> {
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty())
@@ -199,6 +222,15 @@ mod tests {
         assert_eq!(padded(None, 0.1, 2.0), (-1.0, 1.0));
         assert_eq!(padded(Some((3.0, 3.0)), 0.1, 2.0), (2.0, 4.0));
         assert_eq!(padded(Some((0.0, 10.0)), 0.1, 1.0), (-1.0, 11.0));
+    }
+
+    #[test]
+    fn tick_labels_have_enough_decimals_and_no_negative_zero() {
+        let f = tick_formatter(0.25, 6);
+        assert_eq!(f(&-0.0001), "0.00");
+        assert_eq!(f(&-0.05), "-0.05");
+        assert_eq!(tick_formatter(300.0, 6)(&150.0), "150");
+        assert_eq!(tick_formatter(3.0, 6)(&1.5), "1.5");
     }
 
     #[test]
