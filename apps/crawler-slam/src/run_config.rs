@@ -2,6 +2,7 @@
 //! the base filter that every `--filter` spec starts from. Every run writes its effective config.
 
 use anyhow::{Context, Result};
+use explore::ExploreConfig;
 use serde::{Deserialize, Serialize};
 use sim::SimCrawlerConfig;
 use slam_core::FilterConfig;
@@ -15,6 +16,8 @@ pub struct RunConfig {
     pub filter: FilterConfig,
     /// The simulated crawler's noise, drift and sensor imperfections.
     pub crawler: SimCrawlerConfig,
+    /// Autonomous exploration (`--explore`).
+    pub explore: ExploreConfig,
     /// Filter specs used when none is given on the command line (default: likelihood-field:100).
     pub filters: Vec<String>,
 }

@@ -4,7 +4,7 @@ use anyhow::Result;
 use slam_core::Pose2;
 use std::path::Path;
 
-use crate::plots::{Series, plot_errors, plot_neff, plot_trajectories};
+use crate::plots::{Series, plot_errors, plot_neff, plot_neff_fraction, plot_trajectories};
 use crate::report::RunReport;
 use crate::session::{CrawlerSource, Session};
 
@@ -54,11 +54,32 @@ pub fn write_run_plots<S: CrawlerSource>(
             with_heading,
         )?;
     }
-    let neff: Vec<(&str, &[f64])> = session
+    // Filters of different sizes share one axis as a fraction of their particle count.
+    let counts: Vec<usize> = session
         .filters
         .iter()
-        .map(|t| (t.spec.name.as_str(), t.n_eff.as_slice()))
+        .map(|t| t.spec.config.particles)
         .collect();
-    plot_neff(&dir.join("neff.png"), &title, &neff)?;
+    if counts.windows(2).all(|w| w[0] == w[1]) {
+        let neff: Vec<(&str, &[f64])> = session
+            .filters
+            .iter()
+            .map(|t| (t.spec.name.as_str(), t.n_eff.as_slice()))
+            .collect();
+        plot_neff(&dir.join("neff.png"), &title, &neff)?;
+    } else {
+        let neff: Vec<(&str, &[f64], usize)> = session
+            .filters
+            .iter()
+            .map(|t| {
+                (
+                    t.spec.name.as_str(),
+                    t.n_eff.as_slice(),
+                    t.spec.config.particles,
+                )
+            })
+            .collect();
+        plot_neff_fraction(&dir.join("neff.png"), &title, &neff)?;
+    }
     Ok(())
 }

@@ -179,6 +179,10 @@ impl SimRunPlan {
             filter: self.base_filter.clone(),
             crawler: self.crawler.clone(),
             filters: self.specs.iter().map(|s| s.name.clone()).collect(),
+            explore: match &self.drive {
+                Drive::Explore(c) => c.clone(),
+                _ => ExploreConfig::default(),
+            },
         }
     }
 

@@ -16,7 +16,6 @@ use crate::run_output::write_run_folder;
 use crate::sim_run::{DEFAULT_FILTER, Drive, PlanInputs, SimRunPlan};
 use crate::summary::{Summary, SummaryRow};
 use crate::sweep::{EMBEDDED_WORLD, RunId, Shard, SweepFile, expand_runs, parse_seeds};
-use explore::ExploreConfig;
 
 /// Runs the subcommand.
 pub fn run(args: BatchArgs) -> Result<()> {
@@ -112,7 +111,7 @@ fn run_sweep(args: BatchRunArgs) -> Result<()> {
                 filters: &sweep.filters,
                 config: &sweep.config,
                 drive: if sweep.explore {
-                    Drive::Explore(ExploreConfig::default())
+                    Drive::Explore(sweep.config.explore.clone())
                 } else {
                     Drive::Trajectory {
                         open_loop: sweep.open_loop,

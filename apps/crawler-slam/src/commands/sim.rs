@@ -11,7 +11,6 @@ use crate::output_paths::check_output_file;
 use crate::run_config::RunConfig;
 use crate::run_output::write_run_folder;
 use crate::sim_run::{Drive, PlanInputs, SimRunPlan};
-use explore::ExploreConfig;
 
 /// Runs the subcommand.
 pub fn run(args: SimArgs) -> Result<()> {
@@ -48,7 +47,7 @@ pub fn run(args: SimArgs) -> Result<()> {
         filters: &args.filters,
         config: &config,
         drive: if args.explore {
-            Drive::Explore(ExploreConfig::default())
+            Drive::Explore(config.explore.clone())
         } else if let Some((x_m, y_m)) = args.goal {
             Drive::Goal { x_m, y_m }
         } else {

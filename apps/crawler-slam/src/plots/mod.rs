@@ -6,8 +6,6 @@
 //! says so in its middle. Text uses an embedded font, so no system fonts are needed. Colours are
 //! shared by all plots (see [`style`]): truth red, dead reckoning grey dashed, filters blue,
 //! orange, green, ... in the order given.
-// Until `crawler-slam batch` calls the plots (the re-exports below count as unused until then).
-#![allow(dead_code, unused_imports)]
 
 mod ate_boxes;
 mod errors;

@@ -29,8 +29,3 @@ pub fn pixels_of(image: &RgbImage, color: RGBColor) -> Vec<(u32, u32)> {
         .map(|(x, y, _)| (x, y))
         .collect()
 }
-
-/// Number of pixels that are not pure white.
-pub fn non_white(image: &RgbImage) -> usize {
-    image.pixels().filter(|p| p.0 != [255, 255, 255]).count()
-}
