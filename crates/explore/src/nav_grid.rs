@@ -18,6 +18,15 @@ pub enum NavCell {
     Occupied,
 }
 
+/// A map cell's class for planning (see [`NavGrid::from_map`]).
+fn planning_class(map: &OccupancyGrid, cell: Cell) -> NavCell {
+    match map.state(cell) {
+        CellState::Occupied => NavCell::Occupied,
+        _ if map.log_odds(cell) < 0.0 => NavCell::Free,
+        _ => NavCell::Unknown,
+    }
+}
+
 impl From<CellState> for NavCell {
     fn from(state: CellState) -> Self {
         match state {
@@ -40,6 +49,11 @@ impl NavGrid {
     /// Snapshots `map` over its written bounds, grown to contain every cell of `include` (e.g. the
     /// robot's cell), plus `margin_cells` of unknown on every side (so that frontiers on the edge of
     /// the written area still border unknown cells inside the array).
+    ///
+    /// Cells are classified for planning, not by the map's display thresholds: occupied as the map
+    /// says, free as soon as the evidence leans free (log-odds below zero, i.e. one free reading),
+    /// unknown otherwise. A sonar clears a cell once per pass; waiting for the map's free threshold
+    /// (two readings with the defaults) left a fresh map with no free cell, hence no frontier.
     pub fn from_map(map: &OccupancyGrid, include: &[Cell], margin_cells: u32) -> Self {
         let mut lo = (i32::MAX, i32::MAX);
         let mut hi = (i32::MIN, i32::MIN);
@@ -60,7 +74,7 @@ impl NavGrid {
         let window =
             GridWindow::from_corners(Cell::new(lo.0 - m, lo.1 - m), Cell::new(hi.0 + m, hi.1 + m));
         let cells = (0..window.len())
-            .map(|i| NavCell::from(map.state(window.cell_at(i))))
+            .map(|i| planning_class(map, window.cell_at(i)))
             .collect();
         Self {
             window,
