@@ -164,12 +164,7 @@ fn parse_point(s: &str) -> Result<(f64, f64), String> {
     let [x, y] = parts.as_slice() else {
         return Err(format!("`{s}` is not X,Y (metres)"));
     };
-    let num = |v: &str| {
-        v.parse::<f64>()
-            .ok()
-            .filter(|f| f.is_finite())
-            .ok_or_else(|| format!("`{v}` is not a number"))
-    };
+    let num = |v: &str| v.parse::<f64>().ok().filter(|f| f.is_finite()).ok_or_else(|| format!("`{v}` is not a number"));
     Ok((num(x)?, num(y)?))
 }
 
@@ -178,11 +173,6 @@ fn parse_start(s: &str) -> Result<(f64, f64, f64), String> {
     let [x, y, yaw] = parts.as_slice() else {
         return Err(format!("`{s}` is not X,Y,YAW (metres, metres, degrees)"));
     };
-    let num = |v: &str| {
-        v.parse::<f64>()
-            .ok()
-            .filter(|f| f.is_finite())
-            .ok_or_else(|| format!("`{v}` is not a number"))
-    };
+    let num = |v: &str| v.parse::<f64>().ok().filter(|f| f.is_finite()).ok_or_else(|| format!("`{v}` is not a number"));
     Ok((num(x)?, num(y)?, num(yaw)?))
 }

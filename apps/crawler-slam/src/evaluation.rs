@@ -25,11 +25,7 @@ pub fn evaluate<S: CrawlerSource>(
     seed: u64,
     options: &EvaluationOptions,
 ) -> RunReport {
-    let truth: Vec<Pose2> = session
-        .observations
-        .iter()
-        .filter_map(|o| o.truth)
-        .collect();
+    let truth: Vec<Pose2> = session.observations.iter().filter_map(|o| o.truth).collect();
     let has_heading = !options.position_only_truth;
     let dr = trajectory_errors(&session.dead_reckoning, &truth, has_heading);
     let mut path = vec![session.source.start_pose()];
@@ -41,13 +37,10 @@ pub fn evaluate<S: CrawlerSource>(
     let reachable: Vec<(f64, f64)> = match world {
         Some(w) => {
             let g = w.geometry();
-            w.reachable_free_cells(
-                &session.source.start_pose(),
-                session.source.geometry().radius_m,
-            )
-            .into_iter()
-            .map(|c| g.center_of(c))
-            .collect()
+            w.reachable_free_cells(&session.source.start_pose(), session.source.geometry().radius_m)
+                .into_iter()
+                .map(|c| g.center_of(c))
+                .collect()
         }
         None => Vec::new(),
     };
@@ -93,10 +86,7 @@ pub fn evaluate<S: CrawlerSource>(
         seed,
         steps: session.commands.len(),
         collisions: session.collisions,
-        dead_reckoning: DeadReckoningReport {
-            ate_rmse_m: dr.ate_rmse_m,
-            final_error_m: dr.final_error_m,
-        },
+        dead_reckoning: DeadReckoningReport { ate_rmse_m: dr.ate_rmse_m, final_error_m: dr.final_error_m },
         filters,
         exploration: None,
     }
@@ -108,25 +98,14 @@ pub fn free_fraction(map: &OccupancyGrid, free_points: &[(f64, f64)]) -> f64 {
         return 0.0;
     }
     let g = map.geometry();
-    let mapped = free_points
-        .iter()
-        .filter(|&&(x, y)| map.state(g.cell_of(x, y)) == CellState::Free)
-        .count();
+    let mapped = free_points.iter().filter(|&&(x, y)| map.state(g.cell_of(x, y)) == CellState::Free).count();
     mapped as f64 / free_points.len() as f64
 }
 
 /// Centres of the wall cells that the sonars could sense from the true path.
-pub fn sensed_wall_points(
-    world: &World,
-    path: &[Pose2],
-    geometry: &CrawlerGeometry,
-) -> Vec<(f64, f64)> {
+pub fn sensed_wall_points(world: &World, path: &[Pose2], geometry: &CrawlerGeometry) -> Vec<(f64, f64)> {
     let g = world.geometry();
-    world
-        .wall_cells_sensed_along(path, geometry)
-        .into_iter()
-        .map(|c| g.center_of(c))
-        .collect()
+    world.wall_cells_sensed_along(path, geometry).into_iter().map(|c| g.center_of(c)).collect()
 }
 
 /// Centres of the occupied cells of a map.
@@ -151,18 +130,12 @@ pub fn score_map(map: &OccupancyGrid, world: &World, sensed_walls: &[(f64, f64)]
     let wg = *world.geometry();
     let truth_near = |x: f64, y: f64| {
         let c = wg.cell_of(x, y);
-        (-reach..=reach)
-            .any(|dy| (-reach..=reach).any(|dx| world.is_occupied(Cell::new(c.ix + dx, c.iy + dy))))
+        (-reach..=reach).any(|dy| (-reach..=reach).any(|dx| world.is_occupied(Cell::new(c.ix + dx, c.iy + dy))))
     };
     let mg = *map.geometry();
     let estimate_near = |x: f64, y: f64| {
         let c = mg.cell_of(x, y);
         (-1..=1).any(|dy| (-1..=1).any(|dx| map.is_occupied(Cell::new(c.ix + dx, c.iy + dy))))
     };
-    map_score(
-        &occupied_points(map),
-        sensed_walls,
-        truth_near,
-        estimate_near,
-    )
+    map_score(&occupied_points(map), sensed_walls, truth_near, estimate_near)
 }

@@ -10,43 +10,15 @@ use slam_core::{FilterConfig, SensorModelKind};
 
 /// Short names for the most used keys.
 const SHORTCUTS: &[(&str, &str, &str)] = &[
-    (
-        "rays",
-        "beam.rays",
-        "rays cast across each sonar cone (beam model)",
-    ),
-    (
-        "spread_deg",
-        "beam.ray_spread_deg",
-        "angle between the outermost rays in degrees (beam model)",
-    ),
+    ("rays", "beam.rays", "rays cast across each sonar cone (beam model)"),
+    ("spread_deg", "beam.ray_spread_deg", "angle between the outermost rays in degrees (beam model)"),
     ("imu", "imu.enabled", "use the IMU's yaw: on | off"),
-    (
-        "resampling",
-        "resampling.scheme",
-        "low-variance | multinomial",
-    ),
-    (
-        "neff",
-        "resampling.neff_threshold_fraction",
-        "resample below this fraction of N",
-    ),
-    (
-        "arc_points",
-        "likelihood_field.arc_points",
-        "endpoints tried across the cone (likelihood field)",
-    ),
-    (
-        "radius",
-        "likelihood_field.search_radius_m",
-        "nearest-obstacle search radius in metres",
-    ),
+    ("resampling", "resampling.scheme", "low-variance | multinomial"),
+    ("neff", "resampling.neff_threshold_fraction", "resample below this fraction of N"),
+    ("arc_points", "likelihood_field.arc_points", "endpoints tried across the cone (likelihood field)"),
+    ("radius", "likelihood_field.search_radius_m", "nearest-obstacle search radius in metres"),
     ("resolution", "grid.resolution_m", "map cell size in metres"),
-    (
-        "free_fraction",
-        "inverse_sonar.free_cone_fraction",
-        "share of the cone that is cleared",
-    ),
+    ("free_fraction", "inverse_sonar.free_cone_fraction", "share of the cone that is cleared"),
 ];
 
 /// A parsed filter spec: its display name and full configuration.
@@ -60,19 +32,16 @@ pub struct FilterSpec {
 
 /// Help text listing the short keys, for `--help`.
 pub fn shortcut_help() -> String {
-    SHORTCUTS
-        .iter()
-        .map(|(k, full, what)| format!("  {k:<14} = {full:<38} {what}\n"))
-        .collect()
+    SHORTCUTS.iter().map(|(k, full, what)| format!("  {k:<14} = {full:<38} {what}\n")).collect()
 }
 
 /// Parses a spec on top of `base` (the run's config file, or the defaults).
 pub fn parse_filter_spec(spec: &str, base: &FilterConfig) -> Result<FilterSpec> {
     let mut parts = spec.split(',');
     let head = parts.next().unwrap_or_default().trim();
-    let (model, particles) = head.split_once(':').ok_or_else(|| {
-        anyhow!("filter spec `{spec}`: expected MODEL:PARTICLES, e.g. likelihood-field:100")
-    })?;
+    let (model, particles) = head
+        .split_once(':')
+        .ok_or_else(|| anyhow!("filter spec `{spec}`: expected MODEL:PARTICLES, e.g. likelihood-field:100"))?;
     let model = match model.trim() {
         "likelihood-field" | "lf" => SensorModelKind::LikelihoodField,
         "beam" => SensorModelKind::Beam,
@@ -80,41 +49,29 @@ pub fn parse_filter_spec(spec: &str, base: &FilterConfig) -> Result<FilterSpec> 
             bail!("filter spec `{spec}`: unknown model `{other}` (use likelihood-field or beam)")
         }
     };
-    let particles: usize = particles.trim().parse().with_context(|| {
-        format!("filter spec `{spec}`: particle count `{particles}` is not a whole number")
-    })?;
+    let particles: usize = particles
+        .trim()
+        .parse()
+        .with_context(|| format!("filter spec `{spec}`: particle count `{particles}` is not a whole number"))?;
 
     let mut table = toml::Table::try_from(base).context("serializing the base filter config")?;
     table.insert("model".into(), toml::Value::String(model.name().into()));
     table.insert("particles".into(), toml::Value::Integer(particles as i64));
     for kv in parts {
-        let (key, value) = kv
-            .split_once('=')
-            .ok_or_else(|| anyhow!("filter spec `{spec}`: `{kv}` is not key=value"))?;
+        let (key, value) =
+            kv.split_once('=').ok_or_else(|| anyhow!("filter spec `{spec}`: `{kv}` is not key=value"))?;
         let key = key.trim();
-        let path = SHORTCUTS
-            .iter()
-            .find(|(k, _, _)| *k == key)
-            .map_or(key, |(_, full, _)| full);
-        let value = parse_value(path, value.trim())
-            .with_context(|| format!("filter spec `{spec}`: bad value for `{key}`"))?;
+        let path = SHORTCUTS.iter().find(|(k, _, _)| *k == key).map_or(key, |(_, full, _)| full);
+        let value =
+            parse_value(path, value.trim()).with_context(|| format!("filter spec `{spec}`: bad value for `{key}`"))?;
         set_dotted(&mut table, path, value).with_context(|| {
-            format!(
-                "filter spec `{spec}`: unknown key `{key}`; short keys are:\n{}",
-                shortcut_help()
-            )
+            format!("filter spec `{spec}`: unknown key `{key}`; short keys are:\n{}", shortcut_help())
         })?;
     }
-    let config: FilterConfig = table
-        .try_into()
-        .map_err(|e: toml::de::Error| anyhow!("filter spec `{spec}`: {}", e.message()))?;
-    config
-        .validate()
-        .with_context(|| format!("filter spec `{spec}`"))?;
-    Ok(FilterSpec {
-        name: spec.to_string(),
-        config,
-    })
+    let config: FilterConfig =
+        table.try_into().map_err(|e: toml::de::Error| anyhow!("filter spec `{spec}`: {}", e.message()))?;
+    config.validate().with_context(|| format!("filter spec `{spec}`"))?;
+    Ok(FilterSpec { name: spec.to_string(), config })
 }
 
 fn parse_value(path: &str, raw: &str) -> Result<toml::Value> {
@@ -174,25 +131,15 @@ mod tests {
     #[test]
     fn dotted_keys_and_words() {
         let base = FilterConfig::default();
-        let s = parse_filter_spec(
-            "lf:10,likelihood_field.sigma_hit_m=0.1,resampling=multinomial",
-            &base,
-        )
-        .unwrap();
+        let s = parse_filter_spec("lf:10,likelihood_field.sigma_hit_m=0.1,resampling=multinomial", &base).unwrap();
         assert_eq!(s.config.likelihood_field.sigma_hit_m, 0.1);
-        assert_eq!(
-            s.config.resampling.scheme,
-            slam_core::resampling::ResamplingScheme::Multinomial
-        );
+        assert_eq!(s.config.resampling.scheme, slam_core::resampling::ResamplingScheme::Multinomial);
     }
 
     #[test]
     fn clear_errors() {
         let base = FilterConfig::default();
-        let e = format!(
-            "{:#}",
-            parse_filter_spec("beam:100,foo=3", &base).unwrap_err()
-        );
+        let e = format!("{:#}", parse_filter_spec("beam:100,foo=3", &base).unwrap_err());
         assert!(e.contains("unknown key `foo`"), "{e}");
         let e = format!("{:#}", parse_filter_spec("laser:100", &base).unwrap_err());
         assert!(e.contains("unknown model `laser`"), "{e}");
@@ -200,10 +147,7 @@ mod tests {
         assert!(e.contains("not a whole number"), "{e}");
         let e = format!("{:#}", parse_filter_spec("beam:0", &base).unwrap_err());
         assert!(e.contains("particles"), "{e}");
-        let e = format!(
-            "{:#}",
-            parse_filter_spec("beam:10,rays=lots", &base).unwrap_err()
-        );
+        let e = format!("{:#}", parse_filter_spec("beam:10,rays=lots", &base).unwrap_err());
         assert!(e.contains("rays"), "{e}");
         let e = format!("{:#}", parse_filter_spec("beam", &base).unwrap_err());
         assert!(e.contains("MODEL:PARTICLES"), "{e}");

@@ -101,10 +101,8 @@ pub struct RunReport {
 impl RunReport {
     /// A plain-text table of the filters against dead reckoning.
     pub fn table(&self) -> String {
-        let mut out = format!(
-            "{} | seed {} | {} steps | {} collisions\n",
-            self.world, self.seed, self.steps, self.collisions
-        );
+        let mut out =
+            format!("{} | seed {} | {} steps | {} collisions\n", self.world, self.seed, self.steps, self.collisions);
         out += &format!(
             "{:<34} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>9}\n",
             "filter", "ATE m", "final m", "MSE x", "MSE y", "map F1", "N_eff", "ms/step"
@@ -133,14 +131,7 @@ impl RunReport {
         for f in &self.filters {
             out += &format!(
                 "{:<34} {:>9.3} {:>9.3} {:>9.4} {:>9.4} {:>7.3} {:>8.1} {:>9.2}\n",
-                f.name,
-                f.ate_rmse_m,
-                f.final_error_m,
-                f.mse_x_m2,
-                f.mse_y_m2,
-                f.map_f1,
-                f.mean_n_eff,
-                f.ms_per_step
+                f.name, f.ate_rmse_m, f.final_error_m, f.mse_x_m2, f.mse_y_m2, f.map_f1, f.mean_n_eff, f.ms_per_step
             );
         }
         out

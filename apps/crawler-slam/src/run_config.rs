@@ -25,8 +25,7 @@ pub struct RunConfig {
 impl RunConfig {
     /// Reads a config file; errors name the file, line and column.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading config {}", path.display()))?;
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading config {}", path.display()))?;
         Self::parse(&text).with_context(|| format!("in config {}", path.display()))
     }
 
@@ -44,8 +43,7 @@ impl RunConfig {
 
     /// The effective configuration as TOML, for writing next to results.
     pub fn to_toml(&self) -> String {
-        toml::to_string_pretty(self)
-            .unwrap_or_else(|e| format!("# could not serialize the config: {e}\n"))
+        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# could not serialize the config: {e}\n"))
     }
 }
 
@@ -55,8 +53,7 @@ mod tests {
 
     #[test]
     fn unknown_keys_name_the_line() {
-        let e =
-            RunConfig::parse("[filter]\nparticles = 10\n[filter.beam]\nrayz = 3\n").unwrap_err();
+        let e = RunConfig::parse("[filter]\nparticles = 10\n[filter.beam]\nrayz = 3\n").unwrap_err();
         let msg = format!("{e:#}");
         assert!(msg.contains("line 4"), "{msg}");
         assert!(msg.contains("rayz"), "{msg}");

@@ -12,26 +12,15 @@ use crate::session::{CrawlerSource, Session};
 use crate::sim_run::{SimRunOutcome, SimRunPlan};
 
 /// Writes `outcome`'s folder into `dir` (created if needed).
-pub fn write_run_folder(
-    dir: &Path,
-    plan: &SimRunPlan,
-    outcome: &SimRunOutcome,
-    plots: bool,
-) -> Result<()> {
+pub fn write_run_folder(dir: &Path, plan: &SimRunPlan, outcome: &SimRunOutcome, plots: bool) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let write = |name: &str, bytes: &[u8]| {
         let path = dir.join(name);
         std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
     };
-    write(
-        "report.json",
-        (serde_json::to_string_pretty(&outcome.report)? + "\n").as_bytes(),
-    )?;
+    write("report.json", (serde_json::to_string_pretty(&outcome.report)? + "\n").as_bytes())?;
     write("config.toml", plan.effective_config().to_toml().as_bytes())?;
-    write(
-        "trajectories.csv",
-        trajectories_csv(&outcome.session).as_bytes(),
-    )?;
+    write("trajectories.csv", trajectories_csv(&outcome.session).as_bytes())?;
     write("readings.csv", readings_csv(&outcome.session).as_bytes())?;
     for (i, track) in outcome.session.filters.iter().enumerate() {
         let stem = map_stem(i, &track.spec.name);
@@ -47,16 +36,7 @@ pub fn write_run_folder(
 
 /// File stem of filter `index`'s map: `map-<index>-<spec with safe characters>`.
 pub fn map_stem(index: usize, name: &str) -> String {
-    let safe: String = name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
+    let safe: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect();
     format!("map-{index}-{safe}")
 }
 
@@ -96,52 +76,39 @@ pub fn readings_csv<S: CrawlerSource>(session: &Session<S>) -> String {
         let _ = write!(out, ",sonar{i}_m");
     }
     out.push_str(",imu\n");
-    let row = |out: &mut String,
-               step: usize,
-               cmd: Option<&slam_core::MotionCommand>,
-               obs: &crate::session::Observation| {
-        match cmd {
-            Some(c) => {
-                let _ = write!(
-                    out,
-                    "{step},{:.6},{:.6},{:.6},{}",
-                    c.dx_m,
-                    c.dy_m,
-                    c.dyaw_rad,
-                    u8::from(obs.collided)
-                );
-            }
-            None => {
-                let _ = write!(out, "{step},,,,0");
-            }
-        }
-        for r in &obs.sonar {
-            match r {
-                SonarReading::Echo { range_m } => {
-                    let _ = write!(out, ",{range_m:.4}");
+    let row =
+        |out: &mut String, step: usize, cmd: Option<&slam_core::MotionCommand>, obs: &crate::session::Observation| {
+            match cmd {
+                Some(c) => {
+                    let _ =
+                        write!(out, "{step},{:.6},{:.6},{:.6},{}", c.dx_m, c.dy_m, c.dyaw_rad, u8::from(obs.collided));
                 }
-                SonarReading::NoEcho => out.push(','),
+                None => {
+                    let _ = write!(out, "{step},,,,0");
+                }
             }
-        }
-        out.push(',');
-        let imu: Vec<String> = obs
-            .imu
-            .iter()
-            .map(|r| match r {
-                ImuReading::AbsoluteYaw { yaw_rad } => format!("a{yaw_rad:.6}"),
-                ImuReading::DeltaYaw { dyaw_rad } => format!("d{dyaw_rad:.6}"),
-            })
-            .collect();
-        out.push_str(&imu.join(";"));
-        out.push('\n');
-    };
+            for r in &obs.sonar {
+                match r {
+                    SonarReading::Echo { range_m } => {
+                        let _ = write!(out, ",{range_m:.4}");
+                    }
+                    SonarReading::NoEcho => out.push(','),
+                }
+            }
+            out.push(',');
+            let imu: Vec<String> = obs
+                .imu
+                .iter()
+                .map(|r| match r {
+                    ImuReading::AbsoluteYaw { yaw_rad } => format!("a{yaw_rad:.6}"),
+                    ImuReading::DeltaYaw { dyaw_rad } => format!("d{dyaw_rad:.6}"),
+                })
+                .collect();
+            out.push_str(&imu.join(";"));
+            out.push('\n');
+        };
     row(&mut out, 0, None, &session.initial);
-    for (k, (cmd, obs)) in session
-        .commands
-        .iter()
-        .zip(&session.observations)
-        .enumerate()
-    {
+    for (k, (cmd, obs)) in session.commands.iter().zip(&session.observations).enumerate() {
         row(&mut out, k + 1, Some(cmd), obs);
     }
     out

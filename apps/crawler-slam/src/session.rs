@@ -84,9 +84,7 @@ impl<S: CrawlerSource> Session<S> {
         }
         let initial = source.observe()?;
         for track in &mut filters {
-            track
-                .filter
-                .integrate_first_scan(&initial.imu, &initial.sonar);
+            track.filter.integrate_first_scan(&initial.imu, &initial.sonar);
         }
         Ok(Self {
             source,
@@ -102,18 +100,12 @@ impl<S: CrawlerSource> Session<S> {
     /// One step of the loop: execute the command, then step every filter on what was sensed.
     pub fn step(&mut self, command: MotionCommand) -> Result<&Observation> {
         let observation = self.source.execute(&command)?;
-        let previous = self
-            .dead_reckoning
-            .last()
-            .copied()
-            .unwrap_or_else(|| self.source.start_pose());
+        let previous = self.dead_reckoning.last().copied().unwrap_or_else(|| self.source.start_pose());
         self.dead_reckoning.push(command.apply(&previous));
         self.collisions += usize::from(observation.collided);
         for track in &mut self.filters {
             let t0 = Instant::now();
-            let summary = track
-                .filter
-                .step(&command, &observation.imu, &observation.sonar);
+            let summary = track.filter.step(&command, &observation.imu, &observation.sonar);
             track.step_time += t0.elapsed();
             track.estimates.push(summary.estimate.mean);
             track.n_eff.push(summary.n_eff);

@@ -100,17 +100,7 @@ pub struct PlanInputs<'a> {
 impl SimRunPlan {
     /// Checks the inputs and resolves every default (see [`PlanInputs`]).
     pub fn prepare(inputs: PlanInputs) -> Result<Self> {
-        let PlanInputs {
-            world_name,
-            world,
-            start,
-            trajectory,
-            steps,
-            seed,
-            filters,
-            config,
-            drive,
-        } = inputs;
+        let PlanInputs { world_name, world, start, trajectory, steps, seed, filters, config, drive } = inputs;
         let geometry = world.crawler.clone().unwrap_or_default();
         let start = world.start_pose(start, geometry.radius_m);
         if world.disk_collides(start.x_m, start.y_m, geometry.radius_m) {
@@ -154,10 +144,7 @@ impl SimRunPlan {
         } else {
             vec![DEFAULT_FILTER.to_string()]
         };
-        let specs = texts
-            .iter()
-            .map(|s| parse_filter_spec(s, &base_filter))
-            .collect::<Result<_>>()?;
+        let specs = texts.iter().map(|s| parse_filter_spec(s, &base_filter)).collect::<Result<_>>()?;
         Ok(Self {
             world_name,
             world,
@@ -188,25 +175,11 @@ impl SimRunPlan {
 
     /// Runs the plan in the current rayon context, calling `on_step` after every step, and
     /// evaluates it.
-    pub fn run(
-        &self,
-        options: &EvaluationOptions,
-        mut on_step: impl FnMut(),
-    ) -> Result<SimRunOutcome> {
-        let crawler = SimCrawler::new(
-            self.world.clone(),
-            self.geometry.clone(),
-            self.start,
-            self.crawler.clone(),
-            self.seed,
-        );
+    pub fn run(&self, options: &EvaluationOptions, mut on_step: impl FnMut()) -> Result<SimRunOutcome> {
+        let crawler =
+            SimCrawler::new(self.world.clone(), self.geometry.clone(), self.start, self.crawler.clone(), self.seed);
         let mut session = Session::start(SimSource::new(crawler), &self.specs, self.seed)
-            .with_context(|| {
-                format!(
-                    "starting the run on {} (seed {})",
-                    self.world_name, self.seed
-                )
-            })?;
+            .with_context(|| format!("starting the run on {} (seed {})", self.world_name, self.seed))?;
         let mut exploration = None;
         match &self.drive {
             Drive::Trajectory { open_loop } => {
@@ -221,9 +194,7 @@ impl SimRunPlan {
                 });
                 for planned in self.trajectory.cycle(self.steps) {
                     let command = match &mut operator {
-                        Some(op) => op
-                            .next_command(&session.source.crawler.true_pose(), &planned)
-                            .unwrap_or(planned),
+                        Some(op) => op.next_command(&session.source.crawler.true_pose(), &planned).unwrap_or(planned),
                         None => planned,
                     };
                     session.step(command)?;
@@ -238,10 +209,7 @@ impl SimRunPlan {
             }
             Drive::Goal { x_m, y_m } => {
                 let mut pid = HeadingPid::new(ExploreConfig::default().pid);
-                let mut stop = format!(
-                    "step budget of {} steps used up before reaching the goal",
-                    self.steps
-                );
+                let mut stop = format!("step budget of {} steps used up before reaching the goal", self.steps);
                 for _ in 0..self.steps {
                     let pose = session.filters[0].filter.estimate().mean;
                     match pid.step(&pose, (*x_m, *y_m)) {
@@ -258,13 +226,7 @@ impl SimRunPlan {
                 exploration = Some(self.exploration_report(&session, stop, Vec::new()));
             }
         }
-        let mut report = evaluate(
-            &session,
-            &self.world_name,
-            Some(&self.world),
-            self.seed,
-            options,
-        );
+        let mut report = evaluate(&session, &self.world_name, Some(&self.world), self.seed, options);
         report.exploration = exploration;
         Ok(SimRunOutcome { session, report })
     }
@@ -288,10 +250,7 @@ impl SimRunPlan {
         let mut stop = None;
         while session.commands.len() < self.steps {
             let track = &session.filters[0];
-            let decision = explorer.next_command(
-                &track.filter.best_particle().map,
-                &track.filter.estimate().mean,
-            );
+            let decision = explorer.next_command(&track.filter.best_particle().map, &track.filter.estimate().mean);
             match decision {
                 ExploreDecision::Move(command) => {
                     if session.step(command)?.collided {
@@ -310,12 +269,7 @@ impl SimRunPlan {
                 coverage.push((k, crate::evaluation::free_fraction(map, &reachable)));
             }
         }
-        let stop = stop.unwrap_or_else(|| {
-            format!(
-                "step budget: {} steps used up with frontiers left",
-                self.steps
-            )
-        });
+        let stop = stop.unwrap_or_else(|| format!("step budget: {} steps used up with frontiers left", self.steps));
         Ok(self.exploration_report(session, stop, coverage))
     }
 
@@ -332,10 +286,8 @@ impl SimRunPlan {
             .into_iter()
             .map(|c| g.center_of(c))
             .collect();
-        let explored_fraction = crate::evaluation::free_fraction(
-            &session.filters[0].filter.best_particle().map,
-            &reachable,
-        );
+        let explored_fraction =
+            crate::evaluation::free_fraction(&session.filters[0].filter.best_particle().map, &reachable);
         let mut previous = self.start;
         let mut path_length_m = 0.0;
         for p in session.observations.iter().filter_map(|o| o.truth) {

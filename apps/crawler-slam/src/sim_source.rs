@@ -25,15 +25,8 @@ impl SimSource {
 
     fn sense(&mut self, collided: bool) -> Observation {
         let sonar = self.crawler.read_sonars();
-        let imu = (0..IMU_READINGS_PER_MOVE)
-            .map(|_| self.crawler.read_imu())
-            .collect();
-        Observation {
-            sonar,
-            imu,
-            truth: Some(self.crawler.true_pose()),
-            collided,
-        }
+        let imu = (0..IMU_READINGS_PER_MOVE).map(|_| self.crawler.read_imu()).collect();
+        Observation { sonar, imu, truth: Some(self.crawler.true_pose()), collided }
     }
 }
 

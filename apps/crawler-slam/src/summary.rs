@@ -146,10 +146,7 @@ pub struct AggregateRow {
 impl AggregateRow {
     /// The spread of a metric, if it had values.
     pub fn get(&self, name: &str) -> Option<Spread> {
-        self.metrics
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, s)| *s)
+        self.metrics.iter().find(|(n, _)| n == name).map(|(_, s)| *s)
     }
 }
 
@@ -171,37 +168,24 @@ pub fn aggregate(rows: &[SummaryRow]) -> Vec<AggregateRow> {
     }
     keys.into_iter()
         .map(|(world, filter_index, filter)| {
-            let group: Vec<&SummaryRow> = rows
-                .iter()
-                .filter(|r| r.world == world && r.filter_index == filter_index)
-                .collect();
+            let group: Vec<&SummaryRow> =
+                rows.iter().filter(|r| r.world == world && r.filter_index == filter_index).collect();
             let names = group[0].metrics().map(|(n, _)| n);
             let metrics = names
                 .iter()
                 .enumerate()
                 .filter_map(|(i, name)| {
-                    let mut v: Vec<f64> = group
-                        .iter()
-                        .filter_map(|r| r.metrics()[i].1)
-                        .filter(|x| x.is_finite())
-                        .collect();
+                    let mut v: Vec<f64> =
+                        group.iter().filter_map(|r| r.metrics()[i].1).filter(|x| x.is_finite()).collect();
                     if v.is_empty() {
                         return None;
                     }
                     v.sort_by(f64::total_cmp);
-                    let spread = Spread {
-                        median: quantile(&v, 0.5),
-                        iqr: quantile(&v, 0.75) - quantile(&v, 0.25),
-                    };
+                    let spread = Spread { median: quantile(&v, 0.5), iqr: quantile(&v, 0.75) - quantile(&v, 0.25) };
                     Some((name.to_string(), spread))
                 })
                 .collect();
-            AggregateRow {
-                world,
-                filter,
-                seeds: group.len(),
-                metrics,
-            }
+            AggregateRow { world, filter, seeds: group.len(), metrics }
         })
         .collect()
 }
@@ -225,8 +209,7 @@ impl Summary {
 
     /// Writes `summary.csv`, `aggregate.csv` and `summary.json` into `dir`.
     pub fn write(&self, dir: &Path) -> Result<()> {
-        let mut w =
-            csv::Writer::from_path(dir.join("summary.csv")).context("writing summary.csv")?;
+        let mut w = csv::Writer::from_path(dir.join("summary.csv")).context("writing summary.csv")?;
         for r in &self.runs {
             w.serialize(r)?;
         }
@@ -246,19 +229,15 @@ impl Summary {
             }
         }
         std::fs::write(dir.join("aggregate.csv"), a).context("writing aggregate.csv")?;
-        std::fs::write(
-            dir.join("summary.json"),
-            serde_json::to_string_pretty(self)? + "\n",
-        )
-        .context("writing summary.json")?;
+        std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(self)? + "\n")
+            .context("writing summary.json")?;
         Ok(())
     }
 
     /// Reads `summary.json` from a sweep folder.
     pub fn read(dir: &Path) -> Result<Self> {
         let path = dir.join("summary.json");
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("reading {}", path.display()))?;
+        let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
         serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
     }
 
@@ -266,24 +245,13 @@ impl Summary {
     pub fn table(&self) -> String {
         let mut out = format!(
             "{:<28} {:<34} {:>5} {:>15} {:>15} {:>13} {:>9} {:>9}\n",
-            "world",
-            "filter",
-            "seeds",
-            "ATE m [IQR]",
-            "final m [IQR]",
-            "map F1",
-            "DR ATE m",
-            "ms/step"
+            "world", "filter", "seeds", "ATE m [IQR]", "final m [IQR]", "map F1", "DR ATE m", "ms/step"
         );
         let cell = |s: Option<Spread>, digits: usize| {
-            s.map_or("-".to_string(), |s| {
-                format!("{:.d$} [{:.d$}]", s.median, s.iqr, d = digits)
-            })
+            s.map_or("-".to_string(), |s| format!("{:.d$} [{:.d$}]", s.median, s.iqr, d = digits))
         };
         for g in &self.aggregate {
-            let world = Path::new(&g.world)
-                .file_name()
-                .map_or(g.world.clone(), |f| f.to_string_lossy().into_owned());
+            let world = Path::new(&g.world).file_name().map_or(g.world.clone(), |f| f.to_string_lossy().into_owned());
             let _ = writeln!(
                 out,
                 "{:<28} {:<34} {:>5} {:>15} {:>15} {:>13} {:>9} {:>9}",
@@ -293,10 +261,8 @@ impl Summary {
                 cell(g.get("ate_rmse_m"), 3),
                 cell(g.get("final_error_m"), 3),
                 cell(g.get("map_f1"), 2),
-                g.get("dr_ate_rmse_m")
-                    .map_or("-".into(), |s| format!("{:.3}", s.median)),
-                g.get("ms_per_step")
-                    .map_or("-".into(), |s| format!("{:.2}", s.median)),
+                g.get("dr_ate_rmse_m").map_or("-".into(), |s| format!("{:.3}", s.median)),
+                g.get("ms_per_step").map_or("-".into(), |s| format!("{:.2}", s.median)),
             );
         }
         out
@@ -304,11 +270,7 @@ impl Summary {
 }
 
 fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
+    if s.contains([',', '"', '\n']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
 }
 
 #[cfg(test)]
@@ -355,18 +317,10 @@ mod tests {
 
     #[test]
     fn aggregate_groups_per_world_and_filter_and_skips_missing_metrics() {
-        let rows = vec![
-            row(1, 0, 2, 0.3),
-            row(0, 0, 1, 0.1),
-            row(0, 1, 1, 2.0),
-            row(2, 0, 3, 0.2),
-        ];
+        let rows = vec![row(1, 0, 2, 0.3), row(0, 0, 1, 0.1), row(0, 1, 1, 2.0), row(2, 0, 3, 0.2)];
         let s = Summary::new(rows);
         assert_eq!(
-            s.runs
-                .iter()
-                .map(|r| (r.run, r.filter_index))
-                .collect::<Vec<_>>(),
+            s.runs.iter().map(|r| (r.run, r.filter_index)).collect::<Vec<_>>(),
             vec![(0, 0), (0, 1), (1, 0), (2, 0)]
         );
         assert_eq!(s.aggregate.len(), 2);

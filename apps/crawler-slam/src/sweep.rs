@@ -40,21 +40,16 @@ pub struct SweepFile {
 impl SweepFile {
     /// Reads a sweep file; errors name the file, line and column.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading sweep {}", path.display()))?;
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading sweep {}", path.display()))?;
         toml::from_str(&text).map_err(|e| {
-            let at = e
-                .span()
-                .map(|s| format!(":{}", text[..s.start].matches('\n').count() + 1))
-                .unwrap_or_default();
+            let at = e.span().map(|s| format!(":{}", text[..s.start].matches('\n').count() + 1)).unwrap_or_default();
             anyhow::anyhow!("{}{at}: {}", path.display(), e.message())
         })
     }
 
     /// The sweep as TOML.
     pub fn to_toml(&self) -> String {
-        toml::to_string_pretty(self)
-            .unwrap_or_else(|e| format!("# could not serialize the sweep: {e}\n"))
+        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# could not serialize the sweep: {e}\n"))
     }
 }
 
@@ -68,11 +63,8 @@ pub fn parse_seeds(text: &str) -> Result<Vec<u64>> {
         bail!("seed range `{text}` is not A..B (e.g. 1..6)");
     };
     let b = b.strip_prefix('=').unwrap_or(b);
-    let parse = |v: &str| {
-        v.trim()
-            .parse::<u64>()
-            .with_context(|| format!("seed range `{text}`: `{v}` is not a whole number"))
-    };
+    let parse =
+        |v: &str| v.trim().parse::<u64>().with_context(|| format!("seed range `{text}`: `{v}` is not a whole number"));
     let (a, b) = (parse(a)?, parse(b)?);
     if a > b {
         bail!("seed range `{text}` is empty: {a} > {b}");
@@ -95,17 +87,9 @@ pub struct Shard {
 impl Shard {
     /// Parses `K/N`.
     pub fn parse(text: &str) -> Result<Self> {
-        let (k, n) = text
-            .split_once('/')
-            .with_context(|| format!("shard `{text}` is not K/N (e.g. 1/4)"))?;
-        let k: usize = k
-            .trim()
-            .parse()
-            .with_context(|| format!("shard `{text}`: `{k}` is not a whole number"))?;
-        let n: usize = n
-            .trim()
-            .parse()
-            .with_context(|| format!("shard `{text}`: `{n}` is not a whole number"))?;
+        let (k, n) = text.split_once('/').with_context(|| format!("shard `{text}` is not K/N (e.g. 1/4)"))?;
+        let k: usize = k.trim().parse().with_context(|| format!("shard `{text}`: `{k}` is not a whole number"))?;
+        let n: usize = n.trim().parse().with_context(|| format!("shard `{text}`: `{n}` is not a whole number"))?;
         if n == 0 || k == 0 || k > n {
             bail!("shard `{text}`: K must be in 1..=N and N at least 1");
         }
@@ -134,37 +118,19 @@ pub struct RunId {
 impl RunId {
     /// The run's folder name under `runs/`: `<run>-<world stem>-seed<seed>`.
     pub fn folder(&self) -> PathBuf {
-        let stem = Path::new(&self.world)
-            .file_stem()
-            .map_or_else(|| self.world.clone(), |s| s.to_string_lossy().into_owned());
-        let safe: String = stem
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || c == '-' {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
+        let stem =
+            Path::new(&self.world).file_stem().map_or_else(|| self.world.clone(), |s| s.to_string_lossy().into_owned());
+        let safe: String = stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect();
         PathBuf::from(format!("{:03}-{safe}-seed{}", self.run, self.seed))
     }
 }
 
 /// Every run of the sweep in order, or only the shard's.
 pub fn expand_runs(worlds: &[String], seeds: &[u64], shard: Option<Shard>) -> Vec<RunId> {
-    let all = worlds
-        .iter()
-        .enumerate()
-        .flat_map(|(wi, w)| seeds.iter().map(move |&s| (wi, w.clone(), s)));
+    let all = worlds.iter().enumerate().flat_map(|(wi, w)| seeds.iter().map(move |&s| (wi, w.clone(), s)));
     all.enumerate()
         .filter(|(i, _)| shard.is_none_or(|s| s.contains(*i)))
-        .map(|(run, (world_index, world, seed))| RunId {
-            run,
-            world_index,
-            world,
-            seed,
-        })
+        .map(|(run, (world_index, world, seed))| RunId { run, world_index, world, seed })
         .collect()
 }
 
@@ -194,11 +160,7 @@ mod tests {
             .collect();
         union.sort();
         assert_eq!(union, (0..10).collect::<Vec<_>>());
-        assert!(
-            Shard::parse("0/2").is_err()
-                && Shard::parse("3/2").is_err()
-                && Shard::parse("x").is_err()
-        );
+        assert!(Shard::parse("0/2").is_err() && Shard::parse("3/2").is_err() && Shard::parse("x").is_err());
         assert_eq!(all[6].folder(), PathBuf::from("006-b-seed2"));
     }
 }

@@ -4,18 +4,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_crawler-slam"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
+    Command::new(env!("CARGO_BIN_EXE_crawler-slam")).args(args).output().expect("the binary runs")
 }
 
 fn repo(path: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .join(path)
-        .to_string_lossy()
-        .into_owned()
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").join(path).to_string_lossy().into_owned()
 }
 
 fn stderr(o: &Output) -> String {
@@ -28,14 +21,7 @@ fn results(dir: &Path) -> String {
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     let timing = header.iter().position(|h| *h == "ms_per_step").unwrap();
     text.lines()
-        .map(|l| {
-            l.split(',')
-                .enumerate()
-                .filter(|(i, _)| *i != timing)
-                .map(|(_, v)| v)
-                .collect::<Vec<_>>()
-                .join(",")
-        })
+        .map(|l| l.split(',').enumerate().filter(|(i, _)| *i != timing).map(|(_, v)| v).collect::<Vec<_>>().join(","))
         .collect::<Vec<_>>()
         .join("\n")
 }
@@ -70,24 +56,11 @@ fn a_sweep_writes_everything_and_reruns_identically() {
     let o = sweep(&a, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let table = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        table.contains("ATE m [IQR]") && table.contains("beam:10"),
-        "{table}"
-    );
-    for f in [
-        "summary.csv",
-        "summary.json",
-        "aggregate.csv",
-        "config.toml",
-        "ate-0.png",
-        "ate-1.png",
-    ] {
+    assert!(table.contains("ATE m [IQR]") && table.contains("beam:10"), "{table}");
+    for f in ["summary.csv", "summary.json", "aggregate.csv", "config.toml", "ate-0.png", "ate-1.png"] {
         assert!(a.join(f).is_file(), "missing {f}");
     }
-    let runs: Vec<_> = std::fs::read_dir(a.join("runs"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
+    let runs: Vec<_> = std::fs::read_dir(a.join("runs")).unwrap().map(|e| e.unwrap().path()).collect();
     assert_eq!(runs.len(), 4, "2 worlds x 2 seeds");
     for r in &runs {
         for f in [
@@ -106,22 +79,10 @@ fn a_sweep_writes_everything_and_reruns_identically() {
     }
     let png = image::open(a.join("runs/000-loop-seed1/trajectories.png")).unwrap();
     assert!(png.width() > 300 && png.height() > 200);
-    assert_eq!(
-        std::fs::read_to_string(a.join("summary.csv"))
-            .unwrap()
-            .lines()
-            .count(),
-        1 + 2 * 2 * 2
-    );
+    assert_eq!(std::fs::read_to_string(a.join("summary.csv")).unwrap().lines().count(), 1 + 2 * 2 * 2);
 
     // Rerun from the written config: identical results apart from timing.
-    let o = run(&[
-        "batch",
-        "--sweep",
-        a.join("config.toml").to_str().unwrap(),
-        "--out",
-        b.to_str().unwrap(),
-    ]);
+    let o = run(&["batch", "--sweep", a.join("config.toml").to_str().unwrap(), "--out", b.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(results(&a), results(&b));
 }
@@ -129,12 +90,8 @@ fn a_sweep_writes_everything_and_reruns_identically() {
 #[test]
 fn two_shards_merged_equal_the_whole_sweep() {
     let dir = tempfile::tempdir().unwrap();
-    let (whole, s1, s2, merged) = (
-        dir.path().join("w"),
-        dir.path().join("s1"),
-        dir.path().join("s2"),
-        dir.path().join("m"),
-    );
+    let (whole, s1, s2, merged) =
+        (dir.path().join("w"), dir.path().join("s1"), dir.path().join("s2"), dir.path().join("m"));
     for (out, extra) in [
         (&whole, vec!["--no-plots"]),
         (&s1, vec!["--no-plots", "--shard", "1/2"]),
@@ -143,32 +100,14 @@ fn two_shards_merged_equal_the_whole_sweep() {
         let o = sweep(out, &extra);
         assert!(o.status.success(), "{}", stderr(&o));
     }
-    let o = run(&[
-        "batch",
-        "merge",
-        "--out",
-        merged.to_str().unwrap(),
-        s1.to_str().unwrap(),
-        s2.to_str().unwrap(),
-    ]);
+    let o = run(&["batch", "merge", "--out", merged.to_str().unwrap(), s1.to_str().unwrap(), s2.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(results(&whole), results(&merged));
     assert_eq!(std::fs::read_dir(merged.join("runs")).unwrap().count(), 4);
     // A shard merged twice is refused.
     let again = dir.path().join("again");
-    let o = run(&[
-        "batch",
-        "merge",
-        "--out",
-        again.to_str().unwrap(),
-        s1.to_str().unwrap(),
-        s1.to_str().unwrap(),
-    ]);
-    assert!(
-        !o.status.success() && stderr(&o).contains("more than one input"),
-        "{}",
-        stderr(&o)
-    );
+    let o = run(&["batch", "merge", "--out", again.to_str().unwrap(), s1.to_str().unwrap(), s1.to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("more than one input"), "{}", stderr(&o));
 }
 
 #[test]
@@ -176,16 +115,10 @@ fn a_bad_sweep_fails_at_once_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let cases: [(&[&str], &str); 5] = [
-        (
-            &["batch", "--world", "no/such.toml", "--out"],
-            "no/such.toml",
-        ),
+        (&["batch", "--world", "no/such.toml", "--out"], "no/such.toml"),
         (&["batch", "--seeds", "5..2", "--out"], "empty"),
         (&["batch", "--seeds", "x", "--out"], "A..B"),
-        (
-            &["batch", "--filter", "beam:10,nope=1", "--out"],
-            "unknown key `nope`",
-        ),
+        (&["batch", "--filter", "beam:10,nope=1", "--out"], "unknown key `nope`"),
         (&["batch", "--shard", "3/2", "--out"], "shard"),
     ];
     for (args, message) in cases {
@@ -200,16 +133,6 @@ fn a_bad_sweep_fails_at_once_and_writes_nothing() {
     // An output path that cannot be a folder.
     let file = dir.path().join("file");
     std::fs::write(&file, "x").unwrap();
-    let o = run(&[
-        "batch",
-        "--steps",
-        "5",
-        "--out",
-        file.join("sub").to_str().unwrap(),
-    ]);
-    assert!(
-        !o.status.success() && stderr(&o).contains("cannot create output folder"),
-        "{}",
-        stderr(&o)
-    );
+    let o = run(&["batch", "--steps", "5", "--out", file.join("sub").to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("cannot create output folder"), "{}", stderr(&o));
 }

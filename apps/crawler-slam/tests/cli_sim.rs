@@ -8,9 +8,7 @@ fn bin() -> Command {
 }
 
 fn repo(path: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .join(path)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").join(path)
 }
 
 fn run(args: &[&str]) -> Output {
@@ -97,36 +95,15 @@ fn bad_input_fails_with_a_clear_message() {
     let o = run(&["sim", "--headless", "--world", bad.to_str().unwrap()]);
     assert!(!o.status.success());
     let e = stderr(&o);
-    assert!(
-        e.contains("bad.toml:2:") || (e.contains("bad.toml") && e.contains("line 2")),
-        "{e}"
-    );
+    assert!(e.contains("bad.toml:2:") || (e.contains("bad.toml") && e.contains("line 2")), "{e}");
 
     let cfg = dir.path().join("cfg.toml");
     std::fs::write(&cfg, "[crawler]\nsonar_dropout = 0.5\n").unwrap();
-    let o = run(&[
-        "sim",
-        "--headless",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--steps",
-        "1",
-    ]);
+    let o = run(&["sim", "--headless", "--config", cfg.to_str().unwrap(), "--steps", "1"]);
     assert!(!o.status.success());
-    assert!(
-        stderr(&o).contains("sonar_dropout") && stderr(&o).contains("line 2"),
-        "{}",
-        stderr(&o)
-    );
+    assert!(stderr(&o).contains("sonar_dropout") && stderr(&o).contains("line 2"), "{}", stderr(&o));
 
-    let o = run(&[
-        "sim",
-        "--headless",
-        "--report",
-        "/no/such/dir/r.json",
-        "--steps",
-        "1",
-    ]);
+    let o = run(&["sim", "--headless", "--report", "/no/such/dir/r.json", "--steps", "1"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
 
@@ -144,16 +121,7 @@ fn intel_building_runs() {
         return;
     }
     let r = report(
-        &[
-            "sim",
-            "--headless",
-            "--world",
-            intel.to_str().unwrap(),
-            "--steps",
-            "60",
-            "--filter",
-            "likelihood-field:20",
-        ],
+        &["sim", "--headless", "--world", intel.to_str().unwrap(), "--steps", "60", "--filter", "likelihood-field:20"],
         None,
     );
     assert_eq!(r["steps"], 60);
@@ -178,15 +146,8 @@ fn saved_maps_open_as_map_server_maps() {
     assert!(yaml.contains("image: map-0-likelihood-field_10.pgm"));
     let pgm = std::fs::read(dir.path().join("map-0-likelihood-field_10.pgm")).unwrap();
     assert!(pgm.starts_with(b"P5\n"));
-    assert!(
-        pgm.contains(&0) && pgm.contains(&254) && pgm.contains(&205),
-        "occupied, free and unknown pixels"
-    );
-    assert!(
-        std::fs::read_to_string(dir.path().join("config.toml"))
-            .unwrap()
-            .contains("[filter.beam]")
-    );
+    assert!(pgm.contains(&0) && pgm.contains(&254) && pgm.contains(&205), "occupied, free and unknown pixels");
+    assert!(std::fs::read_to_string(dir.path().join("config.toml")).unwrap().contains("[filter.beam]"));
 }
 
 /// Issue 2's acceptance run: on the loop world, 900 steps, seed 1, the likelihood-field filter's
@@ -214,8 +175,5 @@ fn likelihood_field_halves_dead_reckoning_on_the_loop() {
     let dr = r["dead_reckoning"]["ate_rmse_m"].as_f64().unwrap();
     let lf = r["filters"][0]["ate_rmse_m"].as_f64().unwrap();
     assert_eq!(r["collisions"], 0);
-    assert!(
-        lf <= 0.5 * dr,
-        "likelihood field ATE {lf:.3} m vs dead reckoning {dr:.3} m"
-    );
+    assert!(lf <= 0.5 * dr, "likelihood field ATE {lf:.3} m vs dead reckoning {dr:.3} m");
 }

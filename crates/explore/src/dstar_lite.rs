@@ -78,16 +78,11 @@ pub enum PlannerError {
 impl std::fmt::Display for PlannerError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            PlannerError::MaskSize { expected, actual } => write!(
-                f,
-                "traversability mask has {actual} cells, the window {expected}"
-            ),
+            PlannerError::MaskSize { expected, actual } => {
+                write!(f, "traversability mask has {actual} cells, the window {expected}")
+            }
             PlannerError::OutsideWindow(c) => {
-                write!(
-                    f,
-                    "cell ({}, {}) lies outside the planning window",
-                    c.ix, c.iy
-                )
+                write!(f, "cell ({}, {}) lies outside the planning window", c.ix, c.iy)
             }
         }
     }
@@ -98,24 +93,12 @@ impl std::error::Error for PlannerError {}
 impl DStarLite {
     /// A planner over `window` with row-major `traversable` cells, planning from `start` to `goal`;
     /// runs the initial search.
-    pub fn new(
-        window: GridWindow,
-        traversable: Vec<bool>,
-        start: Cell,
-        goal: Cell,
-    ) -> Result<Self, PlannerError> {
+    pub fn new(window: GridWindow, traversable: Vec<bool>, start: Cell, goal: Cell) -> Result<Self, PlannerError> {
         if traversable.len() != window.len() {
-            return Err(PlannerError::MaskSize {
-                expected: window.len(),
-                actual: traversable.len(),
-            });
+            return Err(PlannerError::MaskSize { expected: window.len(), actual: traversable.len() });
         }
-        let s = window
-            .index(start)
-            .ok_or(PlannerError::OutsideWindow(start))?;
-        let t = window
-            .index(goal)
-            .ok_or(PlannerError::OutsideWindow(goal))?;
+        let s = window.index(start).ok_or(PlannerError::OutsideWindow(start))?;
+        let t = window.index(goal).ok_or(PlannerError::OutsideWindow(goal))?;
         let n = window.len();
         let mut planner = Self {
             window,
@@ -162,10 +145,7 @@ impl DStarLite {
     /// Moves the start (the robot moved) and repairs the plan. A start outside the window is
     /// refused with an error and leaves the planner unchanged.
     pub fn update_start(&mut self, start: Cell) -> Result<(), PlannerError> {
-        let s = self
-            .window
-            .index(start)
-            .ok_or(PlannerError::OutsideWindow(start))?;
+        let s = self.window.index(start).ok_or(PlannerError::OutsideWindow(start))?;
         if s != self.start {
             self.km += self.h(self.last, s);
             self.last = s;
@@ -188,11 +168,7 @@ impl DStarLite {
             }
             self.traversable[i] = traversable;
             affected.push(i);
-            affected.extend(
-                MOVES
-                    .iter()
-                    .filter_map(|&(dx, dy)| self.window.step(i, dx, dy)),
-            );
+            affected.extend(MOVES.iter().filter_map(|&(dx, dy)| self.window.step(i, dx, dy)));
         }
         affected.sort_unstable();
         affected.dedup();
@@ -288,11 +264,7 @@ impl DStarLite {
 
     fn key(&self, s: usize) -> Key {
         let m = self.g[s].min(self.rhs[s]);
-        Key(
-            m.saturating_add(self.h(self.start, s))
-                .saturating_add(self.km),
-            m,
-        )
+        Key(m.saturating_add(self.h(self.start, s)).saturating_add(self.km), m)
     }
 
     fn update_vertex(&mut self, u: usize) {

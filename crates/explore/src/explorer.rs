@@ -132,19 +132,15 @@ impl std::fmt::Display for StopReason {
             StopReason::UnreachableFrontiersRemain { count } => {
                 write!(f, "{count} frontier(s) remain but none is reachable")
             }
-            StopReason::NoProgress { count } => write!(
-                f,
-                "{count} frontier(s) remain; the reachable ones were set aside for lack of progress"
-            ),
+            StopReason::NoProgress { count } => {
+                write!(f, "{count} frontier(s) remain; the reachable ones were set aside for lack of progress")
+            }
             StopReason::StepBudget { steps } => {
                 write!(f, "step budget used up after {steps} steps")
             }
             StopReason::Collision => write!(f, "collision reported"),
             StopReason::Trapped => {
-                write!(
-                    f,
-                    "trapped inside an inflated obstacle with no way to free space"
-                )
+                write!(f, "trapped inside an inflated obstacle with no way to free space")
             }
         }
     }
@@ -351,9 +347,7 @@ impl Explorer {
 
     /// Node expansions of the current D* Lite planner: `(total, last search or repair)`.
     pub fn planner_expansions(&self) -> Option<(u64, u64)> {
-        self.planner
-            .as_ref()
-            .map(|p| (p.expansions_total(), p.expansions_last()))
+        self.planner.as_ref().map(|p| (p.expansions_total(), p.expansions_last()))
     }
 
     fn emit(&mut self, cmd: MotionCommand) -> ExploreDecision {
@@ -379,11 +373,7 @@ impl Explorer {
     }
 
     fn put_aside(&mut self, cell: Cell, reason: SetAsideReason) {
-        self.set_aside.push(SetAside {
-            cell,
-            reason,
-            at_step: self.steps,
-        });
+        self.set_aside.push(SetAside { cell, reason, at_step: self.steps });
         self.target = None;
         self.planner = None;
         self.goal = None;
@@ -392,21 +382,11 @@ impl Explorer {
     /// The reason to stop when no frontier can be pursued; `unreachable` counts frontiers that
     /// exist (not set aside) but cannot be reached.
     fn final_reason(&self, nav: &NavGrid, unreachable: usize) -> StopReason {
-        let all = detect_frontiers(
-            nav,
-            self.config.frontier_adjacency,
-            self.config.min_frontier_cells,
-            |_| false,
-        );
+        let all = detect_frontiers(nav, self.config.frontier_adjacency, self.config.min_frontier_cells, |_| false);
         let count = all.len().max(unreachable);
         if count == 0 {
             StopReason::Explored
-        } else if unreachable == 0
-            && self
-                .set_aside
-                .iter()
-                .any(|s| s.reason == SetAsideReason::NoProgress)
-        {
+        } else if unreachable == 0 && self.set_aside.iter().any(|s| s.reason == SetAsideReason::NoProgress) {
             StopReason::NoProgress { count }
         } else {
             StopReason::UnreachableFrontiersRemain { count }
@@ -429,10 +409,9 @@ impl Explorer {
         );
         let aside_cells = c.set_aside_radius_m / res;
         let reach_cells = c.frontier_reach_m / res;
-        self.frontiers =
-            detect_frontiers(&nav, c.frontier_adjacency, c.min_frontier_cells, |cell| {
-                self.is_set_aside(cell, aside_cells)
-            });
+        self.frontiers = detect_frontiers(&nav, c.frontier_adjacency, c.min_frontier_cells, |cell| {
+            self.is_set_aside(cell, aside_cells)
+        });
 
         let result = if !inflated.is_traversable(robot) {
             match nearest_traversable(&nav, &inflated, robot) {
@@ -453,13 +432,7 @@ impl Explorer {
         result
     }
 
-    fn pursue_frontier(
-        &mut self,
-        nav: &NavGrid,
-        inflated: &InflatedGrid,
-        robot: Cell,
-        reach_cells: f64,
-    ) -> Search {
+    fn pursue_frontier(&mut self, nav: &NavGrid, inflated: &InflatedGrid, robot: Cell, reach_cells: f64) -> Search {
         let reach = match closest_frontier(nav, inflated, &self.frontiers, robot, reach_cells) {
             Ok(reach) => reach,
             Err(NoFrontierReached::NoFrontiers) => return Search::Stop(self.final_reason(nav, 0)),
@@ -484,18 +457,11 @@ impl Explorer {
                 t.goal = goal;
             }
             _ => {
-                self.target = Some(Target {
-                    goal,
-                    best_cost: reach.path_cost,
-                    stalls: 0,
-                });
+                self.target = Some(Target { goal, best_cost: reach.path_cost, stalls: 0 });
                 self.follower.clear();
             }
         }
-        if self
-            .target
-            .is_some_and(|t| t.stalls >= self.config.no_progress_attempts)
-        {
+        if self.target.is_some_and(|t| t.stalls >= self.config.no_progress_attempts) {
             self.put_aside(goal, SetAsideReason::NoProgress);
             return Search::Retry;
         }
@@ -517,10 +483,7 @@ impl Explorer {
         }
 
         let window = *inflated.window();
-        let reusable = self
-            .planner
-            .as_ref()
-            .is_some_and(|p| p.goal() == goal && *p.window() == window);
+        let reusable = self.planner.as_ref().is_some_and(|p| p.goal() == goal && *p.window() == window);
         if reusable {
             let planner = self.planner.as_mut().expect("checked");
             let changes: Vec<(Cell, bool)> = planner
@@ -532,12 +495,9 @@ impl Explorer {
                 .map(|(i, (_, new))| (window.cell_at(i), *new))
                 .collect();
             planner.update_cells(&changes);
-            planner
-                .update_start(robot)
-                .expect("the robot's cell is inside the window");
+            planner.update_start(robot).expect("the robot's cell is inside the window");
         } else {
-            self.planner =
-                DStarLite::new(window, inflated.traversable().to_vec(), robot, goal).ok();
+            self.planner = DStarLite::new(window, inflated.traversable().to_vec(), robot, goal).ok();
         }
         match self.planner.as_ref().and_then(DStarLite::path) {
             Some(path) => {

@@ -50,9 +50,7 @@ pub fn is_frontier_cell(nav: &NavGrid, cell: Cell, adjacency: Adjacency) -> bool
         Adjacency::Four => 4,
         Adjacency::Eight => 8,
     };
-    MOVES[..n]
-        .iter()
-        .any(|&(dx, dy)| nav.get(Cell::new(cell.ix + dx, cell.iy + dy)) == NavCell::Unknown)
+    MOVES[..n].iter().any(|&(dx, dy)| nav.get(Cell::new(cell.ix + dx, cell.iy + dy)) == NavCell::Unknown)
 }
 
 /// All frontiers of `nav` with at least `min_cells` cells, ignoring frontier cells for which
@@ -103,10 +101,7 @@ pub fn detect_frontiers(
             (sx + x, sy + y)
         });
         let n = cells.len() as f64;
-        frontiers.push(Frontier {
-            cells,
-            centroid_m: (sx / n, sy / n),
-        });
+        frontiers.push(Frontier { cells, centroid_m: (sx / n, sy / n) });
     }
     frontiers
 }

@@ -8,16 +8,7 @@
 use slam_core::Cell;
 
 /// The eight moves of the 8-connected grid as `(dx, dy)`, orthogonal moves first.
-pub const MOVES: [(i32, i32); 8] = [
-    (1, 0),
-    (0, 1),
-    (-1, 0),
-    (0, -1),
-    (1, 1),
-    (-1, 1),
-    (-1, -1),
-    (1, -1),
-];
+pub const MOVES: [(i32, i32); 8] = [(1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1)];
 
 /// Integer cost of an orthogonal move in tenths of a cell (used by the integer Dijkstra searches).
 pub const STRAIGHT_COST: u32 = 10;
@@ -38,11 +29,7 @@ pub struct GridWindow {
 impl GridWindow {
     /// A window from its lowest corner and size.
     pub fn new(origin: Cell, width: usize, height: usize) -> Self {
-        Self {
-            origin,
-            width,
-            height,
-        }
+        Self { origin, width, height }
     }
 
     /// The window covering `min..=max` (inclusive corners).
@@ -83,10 +70,7 @@ impl GridWindow {
     /// The cell at a row-major index (which must be below [`len`](Self::len)).
     #[inline]
     pub fn cell_at(&self, index: usize) -> Cell {
-        Cell::new(
-            self.origin.ix + (index % self.width) as i32,
-            self.origin.iy + (index / self.width) as i32,
-        )
+        Cell::new(self.origin.ix + (index % self.width) as i32, self.origin.iy + (index / self.width) as i32)
     }
 
     /// The index of the neighbour of cell `index` reached by `(dx, dy)`, or `None` outside.
@@ -105,11 +89,7 @@ impl GridWindow {
     /// cutting corners: a diagonal move needs both orthogonal cells it brushes to be passable.
     ///
     /// Yields `(neighbour index, is_diagonal)`. The rule is symmetric, so the graph is undirected.
-    pub fn moves<'a>(
-        &'a self,
-        index: usize,
-        passable: &'a [bool],
-    ) -> impl Iterator<Item = (usize, bool)> + 'a {
+    pub fn moves<'a>(&'a self, index: usize, passable: &'a [bool]) -> impl Iterator<Item = (usize, bool)> + 'a {
         MOVES.iter().filter_map(move |&(dx, dy)| {
             let n = self.step(index, dx, dy)?;
             if !passable[n] {

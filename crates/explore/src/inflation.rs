@@ -48,12 +48,7 @@ impl InflatedGrid {
         let window = *nav.window();
         let offsets = disc_offsets(radius_cells);
         let mut inflated = vec![false; window.len()];
-        for (i, _) in nav
-            .cells()
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| **c == NavCell::Occupied)
-        {
+        for (i, _) in nav.cells().iter().enumerate().filter(|(_, c)| **c == NavCell::Occupied) {
             for &(dx, dy) in &offsets {
                 if let Some(j) = window.step(i, dx, dy) {
                     inflated[j] = true;
@@ -64,16 +59,9 @@ impl InflatedGrid {
             .cells()
             .iter()
             .zip(&inflated)
-            .map(|(c, inf)| {
-                !inf && (*c == NavCell::Free || (unknown_traversable && *c == NavCell::Unknown))
-            })
+            .map(|(c, inf)| !inf && (*c == NavCell::Free || (unknown_traversable && *c == NavCell::Unknown)))
             .collect();
-        Self {
-            window,
-            radius_cells,
-            traversable,
-            inflated,
-        }
+        Self { window, radius_cells, traversable, inflated }
     }
 
     /// The rectangle of cells covered (the nav grid's).
@@ -111,11 +99,7 @@ impl InflatedGrid {
 /// `start` is already traversable; `None` when no traversable cell can be reached, or `start` lies
 /// outside the grid. `start` itself may be in any state (the pose estimate may even sit on a
 /// mapped wall).
-pub fn nearest_traversable(
-    nav: &NavGrid,
-    inflated: &InflatedGrid,
-    start: Cell,
-) -> Option<Vec<Cell>> {
+pub fn nearest_traversable(nav: &NavGrid, inflated: &InflatedGrid, start: Cell) -> Option<Vec<Cell>> {
     let window = *nav.window();
     let s = window.index(start)?;
     let mut passable: Vec<bool> = nav.cells().iter().map(|c| *c == NavCell::Free).collect();
@@ -140,11 +124,7 @@ pub fn nearest_traversable(
             return Some(path);
         }
         for (n, diagonal) in window.moves(u, &passable) {
-            let nd = d + if diagonal {
-                DIAGONAL_COST
-            } else {
-                STRAIGHT_COST
-            };
+            let nd = d + if diagonal { DIAGONAL_COST } else { STRAIGHT_COST };
             if nd < dist[n] {
                 dist[n] = nd;
                 parent[n] = u;

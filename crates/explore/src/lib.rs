@@ -53,9 +53,7 @@ pub mod pid;
 pub mod region_growing;
 
 pub use dstar_lite::{DStarLite, PlannerError};
-pub use explorer::{
-    ExploreConfig, ExploreDecision, Explorer, Mode, SetAside, SetAsideReason, StopReason,
-};
+pub use explorer::{ExploreConfig, ExploreDecision, Explorer, Mode, SetAside, SetAsideReason, StopReason};
 pub use frontier::{Adjacency, Frontier, detect_frontiers};
 pub use grid_window::GridWindow;
 pub use inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};

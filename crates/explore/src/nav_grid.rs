@@ -58,11 +58,7 @@ impl NavGrid {
         let mut lo = (i32::MAX, i32::MAX);
         let mut hi = (i32::MIN, i32::MIN);
         let bounds = map.written_bounds();
-        for c in bounds
-            .iter()
-            .flat_map(|(a, b)| [*a, *b])
-            .chain(include.iter().copied())
-        {
+        for c in bounds.iter().flat_map(|(a, b)| [*a, *b]).chain(include.iter().copied()) {
             lo = (lo.0.min(c.ix), lo.1.min(c.iy));
             hi = (hi.0.max(c.ix), hi.1.max(c.iy));
         }
@@ -71,26 +67,15 @@ impl NavGrid {
             hi = (0, 0);
         }
         let m = margin_cells as i32;
-        let window =
-            GridWindow::from_corners(Cell::new(lo.0 - m, lo.1 - m), Cell::new(hi.0 + m, hi.1 + m));
-        let cells = (0..window.len())
-            .map(|i| planning_class(map, window.cell_at(i)))
-            .collect();
-        Self {
-            window,
-            resolution_m: map.geometry().resolution_m(),
-            cells,
-        }
+        let window = GridWindow::from_corners(Cell::new(lo.0 - m, lo.1 - m), Cell::new(hi.0 + m, hi.1 + m));
+        let cells = (0..window.len()).map(|i| planning_class(map, window.cell_at(i))).collect();
+        Self { window, resolution_m: map.geometry().resolution_m(), cells }
     }
 
     /// A grid from a function of the cell, for tests and synthetic maps.
     pub fn from_fn(window: GridWindow, resolution_m: f64, f: impl Fn(Cell) -> NavCell) -> Self {
         let cells = (0..window.len()).map(|i| f(window.cell_at(i))).collect();
-        Self {
-            window,
-            resolution_m,
-            cells,
-        }
+        Self { window, resolution_m, cells }
     }
 
     /// A grid from text rows, for hand-made test maps: `#` occupied, `.` free, anything else
@@ -129,9 +114,7 @@ impl NavGrid {
     /// The state of a cell; unknown outside the window.
     #[inline]
     pub fn get(&self, cell: Cell) -> NavCell {
-        self.window
-            .index(cell)
-            .map_or(NavCell::Unknown, |i| self.cells[i])
+        self.window.index(cell).map_or(NavCell::Unknown, |i| self.cells[i])
     }
 
     /// Overwrites a cell inside the window (ignored outside).
@@ -156,18 +139,12 @@ impl NavGrid {
 
     /// The centre of a cell in metres (map frame).
     pub fn center_m(&self, cell: Cell) -> (f64, f64) {
-        (
-            (cell.ix as f64 + 0.5) * self.resolution_m,
-            (cell.iy as f64 + 0.5) * self.resolution_m,
-        )
+        ((cell.ix as f64 + 0.5) * self.resolution_m, (cell.iy as f64 + 0.5) * self.resolution_m)
     }
 
     /// The cell containing a point in metres (map frame).
     pub fn cell_of(&self, x_m: f64, y_m: f64) -> Cell {
-        Cell::new(
-            (x_m / self.resolution_m).floor() as i32,
-            (y_m / self.resolution_m).floor() as i32,
-        )
+        Cell::new((x_m / self.resolution_m).floor() as i32, (y_m / self.resolution_m).floor() as i32)
     }
 }
 

@@ -91,11 +91,7 @@ pub struct HeadingPid {
 impl HeadingPid {
     /// A controller with zero state.
     pub fn new(config: PidConfig) -> Self {
-        Self {
-            config,
-            integral_rad: 0.0,
-            previous_error_rad: None,
-        }
+        Self { config, integral_rad: 0.0, previous_error_rad: None }
     }
 
     /// The configuration.
@@ -130,11 +126,8 @@ impl HeadingPid {
         }
         let phi = gy.atan2(gx);
         let error = angle_diff_rad(phi, pose.yaw_rad);
-        let derivative = self
-            .previous_error_rad
-            .map_or(0.0, |prev| angle_diff_rad(prev, error));
-        self.integral_rad =
-            (self.integral_rad + error).clamp(-c.integral_limit_rad, c.integral_limit_rad);
+        let derivative = self.previous_error_rad.map_or(0.0, |prev| angle_diff_rad(prev, error));
+        self.integral_rad = (self.integral_rad + error).clamp(-c.integral_limit_rad, c.integral_limit_rad);
         self.previous_error_rad = Some(error);
         let omega = c.kp * error + c.ki * self.integral_rad + c.kd * derivative;
         let dyaw = omega.clamp(-c.max_turn_rad, c.max_turn_rad);
@@ -161,11 +154,7 @@ pub struct WaypointFollower {
 impl WaypointFollower {
     /// A follower without waypoints.
     pub fn new(config: PidConfig) -> Self {
-        Self {
-            pid: HeadingPid::new(config),
-            waypoints_m: Vec::new(),
-            next: 0,
-        }
+        Self { pid: HeadingPid::new(config), waypoints_m: Vec::new(), next: 0 }
     }
 
     /// Replaces the waypoints (metres, map frame).

@@ -56,12 +56,7 @@ pub enum NoFrontierReached {
 /// traversable cells within `reach_cells` of a frontier cell, measured along 8-connected moves over
 /// known-free cells (costs 1 and 1.4, no corner cutting), so a goal never lies across a wall from its
 /// frontier. Where frontiers compete, the nearest wins (ties: lower index).
-pub fn goal_cells(
-    nav: &NavGrid,
-    inflated: &InflatedGrid,
-    frontiers: &[Frontier],
-    reach_cells: f64,
-) -> Vec<u32> {
+pub fn goal_cells(nav: &NavGrid, inflated: &InflatedGrid, frontiers: &[Frontier], reach_cells: f64) -> Vec<u32> {
     let window = *inflated.window();
     let limit = (reach_cells.max(0.0) * STRAIGHT_COST as f64 + 1e-6) as u32;
     let free: Vec<bool> = nav.cells().iter().map(|c| *c == NavCell::Free).collect();
@@ -84,11 +79,7 @@ pub fn goal_cells(
             continue;
         }
         for (n, diagonal) in window.moves(u, &free) {
-            let nd = d + if diagonal {
-                DIAGONAL_COST
-            } else {
-                STRAIGHT_COST
-            };
+            let nd = d + if diagonal { DIAGONAL_COST } else { STRAIGHT_COST };
             if nd <= limit && (nd, k) < (dist[n], label[n]) {
                 dist[n] = nd;
                 label[n] = k;
@@ -136,26 +127,15 @@ pub fn closest_frontier(
         }
         expanded += 1;
         if goal[u] != u32::MAX {
-            return Ok(FrontierReach {
-                frontier: goal[u] as usize,
-                goal: window.cell_at(u),
-                path_cost: d,
-                expanded,
-            });
+            return Ok(FrontierReach { frontier: goal[u] as usize, goal: window.cell_at(u), path_cost: d, expanded });
         }
         for (n, diagonal) in window.moves(u, passable) {
-            let nd = d + if diagonal {
-                DIAGONAL_COST
-            } else {
-                STRAIGHT_COST
-            };
+            let nd = d + if diagonal { DIAGONAL_COST } else { STRAIGHT_COST };
             if nd < dist[n] {
                 dist[n] = nd;
                 heap.push(Reverse((nd, n)));
             }
         }
     }
-    Err(NoFrontierReached::Unreachable {
-        count: frontiers.len(),
-    })
+    Err(NoFrontierReached::Unreachable { count: frontiers.len() })
 }

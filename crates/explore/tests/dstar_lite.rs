@@ -76,15 +76,9 @@ fn assert_matches_dijkstra(planner: &DStarLite, window: &GridWindow, free: &[boo
         (None, None) => assert_eq!(planner.path_cost(), None, "{case}"),
         (Some(path), Some(best)) => {
             let cost = path_cost(window, free, &path, start, goal);
-            assert!(
-                (cost - best).abs() < 1e-6,
-                "{case}: path cost {cost} vs Dijkstra {best}"
-            );
+            assert!((cost - best).abs() < 1e-6, "{case}: path cost {cost} vs Dijkstra {best}");
             let reported = planner.path_cost().unwrap();
-            assert!(
-                (reported - best).abs() < 1e-6,
-                "{case}: reported {reported}"
-            );
+            assert!((reported - best).abs() < 1e-6, "{case}: reported {reported}");
         }
         (p, r) => panic!("{case}: D* Lite path {p:?}, Dijkstra {r:?}"),
     }
@@ -128,9 +122,7 @@ fn correct_after_random_edits_and_start_moves() {
             let mut changes = Vec::new();
             for _ in 0..rng.random_range(1..8) {
                 let i = match planner.path() {
-                    Some(path) if rng.random_bool(0.5) => {
-                        window.index(path[rng.random_range(0..path.len())]).unwrap()
-                    }
+                    Some(path) if rng.random_bool(0.5) => window.index(path[rng.random_range(0..path.len())]).unwrap(),
                     _ => rng.random_range(0..window.len()),
                 };
                 if window.cell_at(i) == planner.start() {
@@ -169,8 +161,7 @@ fn walled_off_goal_has_no_path() {
     planner.update_cells(&[(Cell::new(5, 7), true), (Cell::new(7, 7), false)]);
     assert_eq!(planner.path(), None);
     // Start equal to goal is a one-cell path.
-    let planner =
-        DStarLite::new(window, vec![true; 100], Cell::new(3, 3), Cell::new(3, 3)).unwrap();
+    let planner = DStarLite::new(window, vec![true; 100], Cell::new(3, 3), Cell::new(3, 3)).unwrap();
     assert_eq!(planner.path(), Some(vec![Cell::new(3, 3)]));
 }
 

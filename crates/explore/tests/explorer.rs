@@ -32,11 +32,7 @@ impl World {
     }
 
     fn is_wall(&self, c: Cell) -> bool {
-        c.ix < 0
-            || c.iy < 0
-            || c.ix >= self.w
-            || c.iy >= self.h
-            || self.wall[(c.iy * self.w + c.ix) as usize]
+        c.ix < 0 || c.iy < 0 || c.ix >= self.w || c.iy >= self.h || self.wall[(c.iy * self.w + c.ix) as usize]
     }
 
     /// True when a disc of `radius_m` at (x, y) overlaps a wall cell.
@@ -72,10 +68,7 @@ impl World {
                 let n = ((tx - px).hypot(ty - py) * 4.0).ceil() as i32;
                 let visible = (0..n).all(|k| {
                     let t = k as f64 / n as f64;
-                    let c = Cell::new(
-                        (px + t * (tx - px)).floor() as i32,
-                        (py + t * (ty - py)).floor() as i32,
-                    );
+                    let c = Cell::new((px + t * (tx - px)).floor() as i32, (py + t * (ty - py)).floor() as i32);
                     c == target || !self.is_wall(c)
                 });
                 if visible {
@@ -87,9 +80,7 @@ impl World {
     }
 
     fn free_cells(&self) -> impl Iterator<Item = Cell> + '_ {
-        (0..self.h)
-            .flat_map(move |iy| (0..self.w).map(move |ix| Cell::new(ix, iy)))
-            .filter(|c| !self.is_wall(*c))
+        (0..self.h).flat_map(move |iy| (0..self.w).map(move |ix| Cell::new(ix, iy))).filter(|c| !self.is_wall(*c))
     }
 }
 
@@ -118,12 +109,7 @@ fn explore(world: &World, start: Pose2, max_steps: usize) -> Run {
                 }
             }
             ExploreDecision::Stop(reason) => {
-                return Run {
-                    reason,
-                    steps,
-                    map,
-                    explorer,
-                };
+                return Run { reason, steps, map, explorer };
             }
         }
     }
@@ -134,23 +120,12 @@ fn explore(world: &World, start: Pose2, max_steps: usize) -> Run {
 fn explores_two_rooms_fully_and_stops_with_explored() {
     let world = World::two_rooms(8);
     let run = explore(&world, Pose2::new(0.3, 0.6, 0.0), 3000);
-    assert_eq!(
-        run.reason,
-        StopReason::Explored,
-        "after {} steps",
-        run.steps
-    );
-    let (known, total) = world.free_cells().fold((0, 0), |(k, t), c| {
-        (
-            k + (run.map.state(c) == slam_core::CellState::Free) as usize,
-            t + 1,
-        )
-    });
+    assert_eq!(run.reason, StopReason::Explored, "after {} steps", run.steps);
+    let (known, total) = world
+        .free_cells()
+        .fold((0, 0), |(k, t), c| (k + (run.map.state(c) == slam_core::CellState::Free) as usize, t + 1));
     let fraction = known as f64 / total as f64;
-    println!(
-        "explored {known}/{total} free cells ({fraction:.3}) in {} steps",
-        run.steps
-    );
+    println!("explored {known}/{total} free cells ({fraction:.3}) in {} steps", run.steps);
     assert!(fraction > 0.98, "only {fraction} of the free cells mapped");
     // The second room was visited, not just seen: its far wall is mapped.
     assert!(run.map.is_occupied(Cell::new(45, 12)));
@@ -177,29 +152,14 @@ fn collisions_and_the_step_budget_stop_with_their_reason() {
     let mut map = OccupancyGrid::new(&GridConfig::default());
     let pose = Pose2::new(0.3, 0.6, 0.0);
     world.sense(&mut map, &pool, &pose, 12);
-    let mut explorer = Explorer::new(ExploreConfig {
-        max_steps: 1,
-        ..ExploreConfig::default()
-    });
-    assert!(matches!(
-        explorer.next_command(&map, &pose),
-        ExploreDecision::Move(_)
-    ));
-    assert_eq!(
-        explorer.next_command(&map, &pose),
-        ExploreDecision::Stop(StopReason::StepBudget { steps: 1 })
-    );
+    let mut explorer = Explorer::new(ExploreConfig { max_steps: 1, ..ExploreConfig::default() });
+    assert!(matches!(explorer.next_command(&map, &pose), ExploreDecision::Move(_)));
+    assert_eq!(explorer.next_command(&map, &pose), ExploreDecision::Stop(StopReason::StepBudget { steps: 1 }));
     // The reason sticks.
-    assert_eq!(
-        explorer.next_command(&map, &pose),
-        ExploreDecision::Stop(StopReason::StepBudget { steps: 1 })
-    );
+    assert_eq!(explorer.next_command(&map, &pose), ExploreDecision::Stop(StopReason::StepBudget { steps: 1 }));
     let mut explorer = Explorer::new(ExploreConfig::default());
     explorer.report_collision();
-    assert_eq!(
-        explorer.next_command(&map, &pose),
-        ExploreDecision::Stop(StopReason::Collision)
-    );
+    assert_eq!(explorer.next_command(&map, &pose), ExploreDecision::Stop(StopReason::Collision));
 }
 
 #[test]
@@ -234,10 +194,7 @@ fn the_viewer_sees_frontiers_goal_and_path() {
     let pose = Pose2::new(0.3, 0.6, 0.0);
     world.sense(&mut map, &pool, &pose, 12);
     let mut explorer = Explorer::new(ExploreConfig::default());
-    assert!(matches!(
-        explorer.next_command(&map, &pose),
-        ExploreDecision::Move(_)
-    ));
+    assert!(matches!(explorer.next_command(&map, &pose), ExploreDecision::Move(_)));
     assert!(!explorer.frontiers().is_empty());
     let goal = explorer.goal().unwrap();
     assert_eq!(explorer.path().last(), Some(&goal));

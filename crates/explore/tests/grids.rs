@@ -3,8 +3,8 @@
 
 use explore::region_growing::goal_cells;
 use explore::{
-    Adjacency, GridWindow, InflatedGrid, NavCell, NavGrid, NoFrontierReached, closest_frontier,
-    detect_frontiers, inflation_radius_cells, nearest_traversable,
+    Adjacency, GridWindow, InflatedGrid, NavCell, NavGrid, NoFrontierReached, closest_frontier, detect_frontiers,
+    inflation_radius_cells, nearest_traversable,
 };
 use slam_core::Cell;
 use std::collections::BTreeSet;
@@ -36,10 +36,7 @@ fn frontier_cells_one_by_one() {
     assert_eq!(four, vec![BTreeSet::from([(3, 3), (4, 2), (4, 1)])]);
     // 8-adjacency adds (3, 2), whose diagonal neighbour (4, 3) is unknown.
     let eight = frontier_cells(&nav, Adjacency::Eight, 1);
-    assert_eq!(
-        eight,
-        vec![BTreeSet::from([(3, 3), (4, 2), (4, 1), (3, 2)])]
-    );
+    assert_eq!(eight, vec![BTreeSet::from([(3, 3), (4, 2), (4, 1), (3, 2)])]);
     // Size filter.
     assert_eq!(frontier_cells(&nav, Adjacency::Four, 3).len(), 1);
     assert!(frontier_cells(&nav, Adjacency::Four, 4).is_empty());
@@ -85,13 +82,7 @@ fn inflation_radius_is_exact_on_a_single_obstacle() {
     assert!((r - 2.6).abs() < 1e-12);
     let window = GridWindow::new(Cell::new(-6, -6), 13, 13);
     let wall = Cell::new(0, 0);
-    let nav = NavGrid::from_fn(window, RES, |c| {
-        if c == wall {
-            NavCell::Occupied
-        } else {
-            NavCell::Free
-        }
-    });
+    let nav = NavGrid::from_fn(window, RES, |c| if c == wall { NavCell::Occupied } else { NavCell::Free });
     let inflated = InflatedGrid::new(&nav, r);
     let mut blocked = 0;
     for i in 0..window.len() {
@@ -120,13 +111,7 @@ fn inflation_radius_is_exact_on_a_single_obstacle() {
 fn nearest_free_cell_from_inside_an_inflated_obstacle() {
     // A wall along iy = 0 with free space above it; the robot stands right next to the wall.
     let window = GridWindow::new(Cell::new(0, 0), 12, 10);
-    let nav = NavGrid::from_fn(window, RES, |c| {
-        if c.iy == 0 {
-            NavCell::Occupied
-        } else {
-            NavCell::Free
-        }
-    });
+    let nav = NavGrid::from_fn(window, RES, |c| if c.iy == 0 { NavCell::Occupied } else { NavCell::Free });
     let inflated = InflatedGrid::new(&nav, 2.6);
     let start = Cell::new(5, 1);
     assert!(!inflated.is_traversable(start));
@@ -135,17 +120,11 @@ fn nearest_free_cell_from_inside_an_inflated_obstacle() {
     // Cells with iy <= 2 are within 2.6 of the wall; iy = 3 is the first free row, straight up.
     assert_eq!(path, vec![start, Cell::new(5, 2), Cell::new(5, 3)]);
     // Already traversable: the path is the start alone.
-    assert_eq!(
-        nearest_traversable(&nav, &inflated, Cell::new(5, 6)),
-        Some(vec![Cell::new(5, 6)])
-    );
+    assert_eq!(nearest_traversable(&nav, &inflated, Cell::new(5, 6)), Some(vec![Cell::new(5, 6)]));
     // Never through unknown or walls: a pocket closed by a wall and unknown cells has no way out.
     let pocket = NavGrid::from_rows(Cell::new(0, 0), RES, &["??????", "?..#..", "??????"]);
     let inflated = InflatedGrid::new(&pocket, 2.0);
-    assert_eq!(
-        nearest_traversable(&pocket, &inflated, Cell::new(1, 1)),
-        None
-    );
+    assert_eq!(nearest_traversable(&pocket, &inflated, Cell::new(1, 1)), None);
     // Even from a cell mapped occupied (pose error), the way out is found.
     let inflated = InflatedGrid::new(&nav, 2.6);
     let out = nearest_traversable(&nav, &inflated, Cell::new(5, 0)).unwrap();
@@ -181,10 +160,7 @@ fn region_growing_picks_the_closest_frontier_by_path_not_by_line() {
         let (x, y) = frontiers[k].centroid_m;
         (x - rx).hypot(y - ry)
     };
-    let a = frontiers
-        .iter()
-        .position(|f| f.cells.iter().any(|c| c.ix >= 6))
-        .unwrap();
+    let a = frontiers.iter().position(|f| f.cells.iter().any(|c| c.ix >= 6)).unwrap();
     let b = 1 - a;
     assert!(line(a) < line(b), "A must be closer in a straight line");
     let reach = closest_frontier(&nav, &inflated, &frontiers, robot, 0.0).unwrap();
@@ -203,14 +179,8 @@ fn region_growing_picks_the_closest_frontier_by_path_not_by_line() {
 fn region_growing_reports_why_nothing_was_reached() {
     let nav = wall_between();
     let inflated = InflatedGrid::new(&nav, 0.0);
-    assert_eq!(
-        closest_frontier(&nav, &inflated, &[], Cell::new(3, 8), 0.0),
-        Err(NoFrontierReached::NoFrontiers)
-    );
-    assert_eq!(
-        closest_frontier(&nav, &inflated, &[], Cell::new(5, 5), 0.0),
-        Err(NoFrontierReached::NoFrontiers)
-    );
+    assert_eq!(closest_frontier(&nav, &inflated, &[], Cell::new(3, 8), 0.0), Err(NoFrontierReached::NoFrontiers));
+    assert_eq!(closest_frontier(&nav, &inflated, &[], Cell::new(5, 5), 0.0), Err(NoFrontierReached::NoFrontiers));
     let frontiers = detect_frontiers(&nav, Adjacency::Four, 1, |_| false);
     assert_eq!(
         closest_frontier(&nav, &inflated, &frontiers, Cell::new(5, 5), 0.0),
@@ -220,13 +190,7 @@ fn region_growing_reports_why_nothing_was_reached() {
     let rooms = NavGrid::from_rows(
         Cell::new(0, 0),
         RES,
-        &[
-            "###########",
-            "#...#....?#",
-            "#...#....?#",
-            "#...#....?#",
-            "###########",
-        ],
+        &["###########", "#...#....?#", "#...#....?#", "#...#....?#", "###########"],
     );
     let inflated = InflatedGrid::new(&rooms, 0.0);
     let frontiers = detect_frontiers(&rooms, Adjacency::Four, 1, |_| false);
@@ -258,10 +222,7 @@ fn goal_cells_reach_around_frontier_cells() {
             dx * dx + dy * dy <= 4
         }));
         let of_a = frontiers[*k as usize].cells.iter().any(|f| f.ix >= 6);
-        assert!(
-            !(of_a && c.ix < 5),
-            "goal cell {c:?} across the wall from patch A"
-        );
+        assert!(!(of_a && c.ix < 5), "goal cell {c:?} across the wall from patch A");
     }
     // Reaching within 2 cells, the robot stops 2 cells short of row 1.
     let reach = closest_frontier(&nav, &inflated, &frontiers, Cell::new(3, 8), 2.0).unwrap();

@@ -29,15 +29,8 @@ fn goal_behind_turns_at_most_max_turn_the_right_way() {
     let mut pid = HeadingPid::new(config.clone());
     let yaw = 175f64.to_radians();
     let dir = (-175f64).to_radians();
-    let cmd = command(pid.step(
-        &Pose2::new(1.0, 1.0, yaw),
-        (1.0 + dir.cos(), 1.0 + dir.sin()),
-    ));
-    assert!(
-        cmd.dyaw_rad > 0.0 && cmd.dyaw_rad < max,
-        "dyaw {}",
-        cmd.dyaw_rad
-    );
+    let cmd = command(pid.step(&Pose2::new(1.0, 1.0, yaw), (1.0 + dir.cos(), 1.0 + dir.sin())));
+    assert!(cmd.dyaw_rad > 0.0 && cmd.dyaw_rad < max, "dyaw {}", cmd.dyaw_rad);
     let expected = (config.kp + config.ki) * 10f64.to_radians();
     assert!((cmd.dyaw_rad - expected).abs() < 1e-9);
     // Small heading error: walks forward by the scaled step.
@@ -46,14 +39,8 @@ fn goal_behind_turns_at_most_max_turn_the_right_way() {
 
 #[test]
 fn integral_is_clamped_and_derivative_uses_the_seed_sign() {
-    let config = PidConfig {
-        kp: 0.0,
-        ki: 1.0,
-        kd: 0.0,
-        integral_limit_rad: 0.3,
-        max_turn_rad: 10.0,
-        ..PidConfig::default()
-    };
+    let config =
+        PidConfig { kp: 0.0, ki: 1.0, kd: 0.0, integral_limit_rad: 0.3, max_turn_rad: 10.0, ..PidConfig::default() };
     let mut pid = HeadingPid::new(config);
     // The goal stays at +90 deg (the robot does not move): the integral saturates.
     for _ in 0..10 {
@@ -61,18 +48,9 @@ fn integral_is_clamped_and_derivative_uses_the_seed_sign() {
     }
     assert!((pid.integral_rad() - 0.3).abs() < 1e-12);
     // Derivative only: error goes 0.5 -> 0.2, error' = previous - current = 0.3.
-    let mut pid = HeadingPid::new(PidConfig {
-        kp: 0.0,
-        ki: 0.0,
-        kd: 1.0,
-        max_turn_rad: 10.0,
-        ..PidConfig::default()
-    });
+    let mut pid = HeadingPid::new(PidConfig { kp: 0.0, ki: 0.0, kd: 1.0, max_turn_rad: 10.0, ..PidConfig::default() });
     let goal = (10.0, 0.0);
-    assert_eq!(
-        command(pid.step(&Pose2::new(0.0, 0.0, -0.5), goal)).dyaw_rad,
-        0.0
-    );
+    assert_eq!(command(pid.step(&Pose2::new(0.0, 0.0, -0.5), goal)).dyaw_rad, 0.0);
     let d = command(pid.step(&Pose2::new(0.0, 0.0, -0.2), goal)).dyaw_rad;
     assert!((d - 0.3).abs() < 1e-12, "derivative {d}");
 }
@@ -93,10 +71,7 @@ fn drive(config: &PidConfig, mut pose: Pose2, goal: (f64, f64)) -> usize {
                 assert!(cmd.translation_m() <= config.step_m + 1e-12);
                 pose = cmd.apply(&pose);
                 let d = (goal.0 - pose.x_m).hypot(goal.1 - pose.y_m);
-                assert!(
-                    d <= distance + 1e-12,
-                    "distance grew from {distance} to {d}"
-                );
+                assert!(d <= distance + 1e-12, "distance grew from {distance} to {d}");
                 distance = d;
             }
         }
@@ -107,10 +82,7 @@ fn drive(config: &PidConfig, mut pose: Pose2, goal: (f64, f64)) -> usize {
 #[test]
 fn converges_within_tolerance_without_overshoot() {
     for omnidirectional in [false, true] {
-        let config = PidConfig {
-            omnidirectional,
-            ..PidConfig::default()
-        };
+        let config = PidConfig { omnidirectional, ..PidConfig::default() };
         for (i, yaw_deg) in [0.0, 90.0, 180.0, -135.0, 45.0].iter().enumerate() {
             for goal in [(1.0, 0.0), (-0.7, 0.4), (0.03, -1.2), (0.2, 0.21)] {
                 let start = Pose2::new(0.1 * i as f64, 0.0, yaw_deg * PI / 180.0);
@@ -128,19 +100,13 @@ fn converges_within_tolerance_without_overshoot() {
 #[test]
 fn already_at_the_goal_means_arrived() {
     let mut pid = HeadingPid::new(PidConfig::default());
-    assert_eq!(
-        pid.step(&Pose2::new(1.0, 1.0, 2.0), (1.03, 0.97)),
-        Steer::Arrived
-    );
+    assert_eq!(pid.step(&Pose2::new(1.0, 1.0, 2.0), (1.03, 0.97)), Steer::Arrived);
 }
 
 #[test]
 fn follower_walks_a_cell_path_and_skips_reached_waypoints() {
     let geometry = CellGeometry::new(0.05);
-    let path: Vec<Cell> = (0..10)
-        .map(|i| Cell::new(i, 0))
-        .chain((1..10).map(|j| Cell::new(9, j)))
-        .collect();
+    let path: Vec<Cell> = (0..10).map(|i| Cell::new(i, 0)).chain((1..10).map(|j| Cell::new(9, j))).collect();
     let mut follower = WaypointFollower::new(PidConfig::default());
     follower.set_path(&path, &geometry);
     assert_eq!(follower.remaining().len(), 19);
@@ -162,8 +128,7 @@ fn follower_walks_a_cell_path_and_skips_reached_waypoints() {
 
 #[test]
 fn configs_parse_from_toml_with_defaults_and_reject_unknown_keys() {
-    let config: ExploreConfig =
-        toml::from_str("robot_radius_m = 0.1\n[pid]\nmax_turn_rad = 0.5\n").unwrap();
+    let config: ExploreConfig = toml::from_str("robot_radius_m = 0.1\n[pid]\nmax_turn_rad = 0.5\n").unwrap();
     assert_eq!(config.robot_radius_m, 0.1);
     assert_eq!(config.pid.max_turn_rad, 0.5);
     assert_eq!(config.pid.step_m, PidConfig::default().step_m);
@@ -171,8 +136,5 @@ fn configs_parse_from_toml_with_defaults_and_reject_unknown_keys() {
     assert!(toml::from_str::<ExploreConfig>("robot_radius = 0.1").is_err());
     assert!(toml::from_str::<PidConfig>("kp = 1.0\nki_gain = 2.0").is_err());
     let round = toml::to_string(&ExploreConfig::default()).unwrap();
-    assert_eq!(
-        toml::from_str::<ExploreConfig>(&round).unwrap(),
-        ExploreConfig::default()
-    );
+    assert_eq!(toml::from_str::<ExploreConfig>(&round).unwrap(), ExploreConfig::default());
 }

@@ -55,15 +55,8 @@ mod tests {
 
     #[test]
     fn disk_against_one_cell() {
-        let mut w = World::new_filled(
-            0.1,
-            CellBounds {
-                min: Cell::new(-10, -10),
-                width: 20,
-                height: 20,
-            },
-            CellKind::Free,
-        );
+        let mut w =
+            World::new_filled(0.1, CellBounds { min: Cell::new(-10, -10), width: 20, height: 20 }, CellKind::Free);
         w.set_kind(Cell::new(5, 0), CellKind::Occupied); // x in [0.5, 0.6)
         assert!(!w.disk_collides(0.35, 0.05, 0.15)); // touches x = 0.5 exactly
         assert!(w.disk_collides(0.36, 0.05, 0.15));

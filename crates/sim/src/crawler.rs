@@ -42,13 +42,7 @@ pub struct SimCrawler {
 
 impl SimCrawler {
     /// A crawler of `geometry` at `start` in `world`, with noise from `config` seeded by `seed`.
-    pub fn new(
-        world: World,
-        geometry: CrawlerGeometry,
-        start: Pose2,
-        config: SimCrawlerConfig,
-        seed: u64,
-    ) -> Self {
+    pub fn new(world: World, geometry: CrawlerGeometry, start: Pose2, config: SimCrawlerConfig, seed: u64) -> Self {
         Self {
             world,
             geometry,
@@ -120,24 +114,14 @@ impl SimCrawler {
         let clean = |v: f64| if v.is_finite() { v } else { 0.0 };
         let (dx, dy, dyaw) = (clean(cmd.dx_m), clean(cmd.dy_m), clean(cmd.dyaw_rad));
         let dist = dx.hypot(dy);
-        let f = if dx < 0.0 {
-            c.backward_drift_factor
-        } else {
-            1.0
-        };
+        let f = if dx < 0.0 { c.backward_drift_factor } else { 1.0 };
         let (st, sr) = (
             c.translation_sigma_per_m * dist * f,
             c.rotation_sigma_per_rad * dyaw.abs() + c.rotation_sigma_per_m * dist * f,
         );
-        let (drift_yaw, drift_lat) = (
-            c.drift_yaw_rad_per_m * dx.abs() * f,
-            c.drift_lateral_per_m * dx.abs() * f,
-        );
-        let (bias_drift, bias_walk, substep) = (
-            c.imu_bias_drift_rad_per_step,
-            c.imu_bias_walk_sigma_rad,
-            c.collision_substep_m,
-        );
+        let (drift_yaw, drift_lat) = (c.drift_yaw_rad_per_m * dx.abs() * f, c.drift_lateral_per_m * dx.abs() * f);
+        let (bias_drift, bias_walk, substep) =
+            (c.imu_bias_drift_rad_per_step, c.imu_bias_walk_sigma_rad, c.collision_substep_m);
         let ndx = dx + self.gauss(st);
         let ndy = dy + self.gauss(st) + drift_lat;
         let ndyaw = dyaw + self.gauss(sr) + drift_yaw;
@@ -186,10 +170,8 @@ impl SimCrawler {
         out.clear();
         for k in 0..self.geometry.sonars.len() {
             let mount = self.geometry.sonars[k];
-            let truth = self
-                .world
-                .nearest_in_cone(&self.pose.compose(&mount.robot_from_sensor), &mount)
-                .map(|h| h.range_m);
+            let truth =
+                self.world.nearest_in_cone(&self.pose.compose(&mount.robot_from_sensor), &mount).map(|h| h.range_m);
             let c = &self.config;
             let (p_drop, p_rand) = (c.sonar_dropout_probability, c.sonar_random_probability);
             let (s0, s1) = (c.sonar_sigma_m, c.sonar_sigma_per_m);
@@ -198,10 +180,7 @@ impl SimCrawler {
                 SonarReading::NoEcho
             } else if u < p_drop + p_rand {
                 let v: f64 = self.rng.random();
-                SonarReading::Echo {
-                    range_m: mount.min_range_m
-                        + v * (mount.max_range_m - mount.min_range_m).max(0.0),
-                }
+                SonarReading::Echo { range_m: mount.min_range_m + v * (mount.max_range_m - mount.min_range_m).max(0.0) }
             } else {
                 match truth {
                     None => SonarReading::NoEcho,
@@ -210,9 +189,7 @@ impl SimCrawler {
                         if z > mount.max_range_m {
                             SonarReading::NoEcho
                         } else {
-                            SonarReading::Echo {
-                                range_m: z.max(mount.min_range_m),
-                            }
+                            SonarReading::Echo { range_m: z.max(mount.min_range_m) }
                         }
                     }
                 }
@@ -225,9 +202,7 @@ impl SimCrawler {
     pub fn read_imu(&mut self) -> ImuReading {
         let noise = self.gauss(self.config.imu_yaw_sigma_rad);
         ImuReading::AbsoluteYaw {
-            yaw_rad: wrap_angle_rad(
-                self.pose.yaw_rad + self.config.imu_yaw_offset_rad + self.imu_bias_rad + noise,
-            ),
+            yaw_rad: wrap_angle_rad(self.pose.yaw_rad + self.config.imu_yaw_offset_rad + self.imu_bias_rad + noise),
         }
     }
 
@@ -235,8 +210,6 @@ impl SimCrawler {
     pub fn read_imu_delta(&mut self) -> ImuReading {
         let noise = self.gauss(self.config.imu_yaw_sigma_rad);
         let now = self.pose.yaw_rad + self.imu_bias_rad;
-        ImuReading::DeltaYaw {
-            dyaw_rad: wrap_angle_rad(now - self.imu_yaw_before_move_rad + noise),
-        }
+        ImuReading::DeltaYaw { dyaw_rad: wrap_angle_rad(now - self.imu_yaw_before_move_rad + noise) }
     }
 }

@@ -9,11 +9,7 @@ impl World {
     /// first hit of some ray inside some sonar's cone within its maximum range (so visible and not
     /// occluded). This is the reference set for the map F1 metric. Cells outside the raster are
     /// left out.
-    pub fn wall_cells_sensed_along(
-        &self,
-        path: &[Pose2],
-        geometry: &CrawlerGeometry,
-    ) -> BTreeSet<Cell> {
+    pub fn wall_cells_sensed_along(&self, path: &[Pose2], geometry: &CrawlerGeometry) -> BTreeSet<Cell> {
         let mut out = BTreeSet::new();
         let b = self.bounds();
         for pose in path {
@@ -80,11 +76,7 @@ mod tests {
 
     fn walled_room() -> World {
         // 2 m x 2 m free room at 0.1 m, the raster's border row/column solid.
-        let b = CellBounds {
-            min: Cell::new(-10, -10),
-            width: 20,
-            height: 20,
-        };
+        let b = CellBounds { min: Cell::new(-10, -10), width: 20, height: 20 };
         let mut w = World::new_filled(0.1, b, CellKind::Free);
         let border: Vec<Cell> = (0..b.len())
             .map(|i| b.cell_at(i))
@@ -111,9 +103,6 @@ mod tests {
         let r = w.reachable_free_cells(&Pose2::default(), 0.08);
         // Centres at x = -0.85 .. 0.75 fit (0.1 from the border at -0.9 / 0.9 minus 0.08).
         assert_eq!(r.len(), 16 * 16);
-        assert!(
-            w.reachable_free_cells(&Pose2::new(-0.95, 0.0, 0.0), 0.08)
-                .is_empty()
-        );
+        assert!(w.reachable_free_cells(&Pose2::new(-0.95, 0.0, 0.0), 0.08).is_empty());
     }
 }

@@ -13,15 +13,11 @@ pub const DEFAULT_WORLD_TRAJECTORY: &str = include_str!("../../../worlds/loop.tr
 impl World {
     /// Loads a world file: `.toml` is the native format, `.yaml`/`.yml` a ROS map_server map.
     pub fn load(path: &Path) -> Result<World, SimError> {
-        let ext = path
-            .extension()
-            .map(|e| e.to_string_lossy().to_ascii_lowercase());
+        let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
         match ext.as_deref() {
             Some("toml") => load_world(path),
             Some("yaml" | "yml") => crate::map_server::load_map_server(path),
-            _ => Err(SimError::UnsupportedExtension {
-                path: path.to_owned(),
-            }),
+            _ => Err(SimError::UnsupportedExtension { path: path.to_owned() }),
         }
     }
 
@@ -37,10 +33,7 @@ impl World {
 pub fn default_world() -> World {
     let path = PathBuf::from("<embedded>/loop.toml");
     parse_world(DEFAULT_WORLD_TOML, &path, "loop", &|_| {
-        Ok((
-            DEFAULT_WORLD_TRAJECTORY.to_owned(),
-            PathBuf::from("<embedded>/loop.traj"),
-        ))
+        Ok((DEFAULT_WORLD_TRAJECTORY.to_owned(), PathBuf::from("<embedded>/loop.traj")))
     })
     .expect("the embedded default world is valid (checked by a test)")
 }

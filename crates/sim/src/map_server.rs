@@ -42,28 +42,14 @@ fn default_free() -> f64 {
 
 /// Loads a map_server YAML and its image as a world named after the YAML's file stem.
 pub(crate) fn load_map_server(path: &Path) -> Result<World, SimError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
-    let invalid = |message: String| SimError::Invalid {
-        path: path.to_owned(),
-        message,
-    };
+    let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_owned(), source })?;
+    let invalid = |message: String| SimError::Invalid { path: path.to_owned(), message };
     let y: MapYaml = serde_norway::from_str(&text).map_err(|e| {
         let (line, column) = e.location().map_or((1, 1), |l| (l.line(), l.column()));
-        SimError::Parse {
-            path: path.to_owned(),
-            line,
-            column,
-            message: e.to_string(),
-        }
+        SimError::Parse { path: path.to_owned(), line, column, message: e.to_string() }
     })?;
     if !(y.resolution.is_finite() && y.resolution > 0.0) {
-        return Err(invalid(format!(
-            "resolution must be positive, got {}",
-            y.resolution
-        )));
+        return Err(invalid(format!("resolution must be positive, got {}", y.resolution)));
     }
     if !y.origin.iter().all(|v| v.is_finite() && v.abs() < 1e6) {
         return Err(invalid("origin must be finite and within 1e6 m".into()));
@@ -71,36 +57,22 @@ pub(crate) fn load_map_server(path: &Path) -> Result<World, SimError> {
     if let Some(m) = &y.mode
         && !matches!(m.as_str(), "trinary" | "scale" | "raw")
     {
-        return Err(invalid(format!(
-            "unknown mode `{m}` (trinary, scale or raw)"
-        )));
+        return Err(invalid(format!("unknown mode `{m}` (trinary, scale or raw)")));
     }
     let image_path = path.parent().unwrap_or(Path::new(".")).join(&y.image);
     let img = image::ImageReader::open(&image_path)
-        .map_err(|source| SimError::Io {
-            path: image_path.clone(),
-            source,
-        })?
+        .map_err(|source| SimError::Io { path: image_path.clone(), source })?
         .with_guessed_format()
-        .map_err(|source| SimError::Io {
-            path: image_path.clone(),
-            source,
-        })?
+        .map_err(|source| SimError::Io { path: image_path.clone(), source })?
         .decode()
-        .map_err(|e| SimError::Image {
-            path: image_path.clone(),
-            message: e.to_string(),
-        })?
+        .map_err(|e| SimError::Image { path: image_path.clone(), message: e.to_string() })?
         .to_luma8();
     let (w_px, h_px) = (img.width() as usize, img.height() as usize);
     if w_px as f64 * y.resolution > 1e6 || h_px as f64 * y.resolution > 1e6 {
         return Err(invalid("the map is larger than 1e6 m".into()));
     }
     if w_px == 0 || h_px == 0 {
-        return Err(SimError::Image {
-            path: image_path,
-            message: "the image is empty".into(),
-        });
+        return Err(SimError::Image { path: image_path, message: "the image is empty".into() });
     }
     let classify = |v: u8| {
         let v = v as f64 / 255.0;
@@ -118,8 +90,7 @@ pub(crate) fn load_map_server(path: &Path) -> Result<World, SimError> {
     let (s, c) = oyaw.sin_cos();
     // World bounds of the image's four corners.
     let (wm, hm) = (w_px as f64 * res, h_px as f64 * res);
-    let corners = [(0.0, 0.0), (wm, 0.0), (0.0, hm), (wm, hm)]
-        .map(|(u, v)| (ox + c * u - s * v, oy + s * u + c * v));
+    let corners = [(0.0, 0.0), (wm, 0.0), (0.0, hm), (wm, hm)].map(|(u, v)| (ox + c * u - s * v, oy + s * u + c * v));
     let xs = corners.map(|p| p.0);
     let ys = corners.map(|p| p.1);
     let fmin = |a: [f64; 4]| a.iter().copied().fold(f64::INFINITY, f64::min);
@@ -129,11 +100,7 @@ pub(crate) fn load_map_server(path: &Path) -> Result<World, SimError> {
     let eps = 1e-6 * res;
     let lo = geometry.cell_of(fmin(xs) + eps, fmin(ys) + eps);
     let hi = geometry.cell_of(fmax(xs) - eps, fmax(ys) - eps);
-    let bounds = CellBounds {
-        min: lo,
-        width: (hi.ix - lo.ix + 1) as usize,
-        height: (hi.iy - lo.iy + 1) as usize,
-    };
+    let bounds = CellBounds { min: lo, width: (hi.ix - lo.ix + 1) as usize, height: (hi.iy - lo.iy + 1) as usize };
     let mut world = World::new_filled(res, bounds, CellKind::Unknown);
     let mut by_kind: [Vec<slam_core::Cell>; 2] = [Vec::new(), Vec::new()];
     for i in 0..bounds.len() {
@@ -156,9 +123,7 @@ pub(crate) fn load_map_server(path: &Path) -> Result<World, SimError> {
     let [free, occ] = by_kind;
     world.set_kinds(free, CellKind::Free);
     world.set_kinds(occ, CellKind::Occupied);
-    world.name = path
-        .file_stem()
-        .map_or("map".into(), |s| s.to_string_lossy().into_owned());
+    world.name = path.file_stem().map_or("map".into(), |s| s.to_string_lossy().into_owned());
     world.source = WorldSource::MapServer;
     world.recommended_map_resolution_m = res;
     Ok(world)
@@ -211,11 +176,7 @@ mod tests {
         let d = scratch("negate");
         write_pgm(&d);
         let yaml = d.join("n.yaml");
-        std::fs::write(
-            &yaml,
-            "image: m.pgm\nresolution: 1.0\norigin: [0.0, 0.0, 0.0]\nnegate: 1\n",
-        )
-        .unwrap();
+        std::fs::write(&yaml, "image: m.pgm\nresolution: 1.0\norigin: [0.0, 0.0, 0.0]\nnegate: 1\n").unwrap();
         let w = load_map_server(&yaml).unwrap();
         // With negate, black (0) is free and near-white (254) occupied.
         assert_eq!(w.kind(Cell::new(0, 2)), CellKind::Free);
@@ -224,11 +185,7 @@ mod tests {
         std::fs::write(&yaml, "image: m.pgm\nresolution: 1.0\norigin: [0.0, 0.0]\n").unwrap();
         let e = load_map_server(&yaml).unwrap_err().to_string();
         assert!(e.contains("n.yaml:3:"), "{e}");
-        std::fs::write(
-            &yaml,
-            "image: missing.pgm\nresolution: 1.0\norigin: [0.0, 0.0, 0.0]\n",
-        )
-        .unwrap();
+        std::fs::write(&yaml, "image: missing.pgm\nresolution: 1.0\norigin: [0.0, 0.0, 0.0]\n").unwrap();
         let e = load_map_server(&yaml).unwrap_err().to_string();
         assert!(e.contains("missing.pgm"), "{e}");
         std::fs::remove_dir_all(&d).ok();

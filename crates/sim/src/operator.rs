@@ -40,12 +40,7 @@ impl Operator {
                 pose
             })
             .collect();
-        Self {
-            reference,
-            next: 0,
-            max_correction_m,
-            max_correction_rad,
-        }
+        Self { reference, next: 0, max_correction_m, max_correction_rad }
     }
 
     /// The reference pose the next command aims at, if any is left.
@@ -55,11 +50,7 @@ impl Operator {
 
     /// The command that takes `truth` to the next reference pose (translation first, then
     /// rotation, in the body frame), with the correction limited; `None` at the end.
-    pub fn next_command(
-        &mut self,
-        truth: &Pose2,
-        planned: &MotionCommand,
-    ) -> Option<MotionCommand> {
+    pub fn next_command(&mut self, truth: &Pose2, planned: &MotionCommand) -> Option<MotionCommand> {
         let target = self.target()?;
         self.next += 1;
         let (s, c) = truth.yaw_rad.sin_cos();
@@ -81,32 +72,18 @@ mod tests {
 
     #[test]
     fn corrects_towards_the_reference() {
-        let traj = Trajectory {
-            commands: vec![MotionCommand::new(0.1, 0.0, 0.0); 3],
-        };
+        let traj = Trajectory { commands: vec![MotionCommand::new(0.1, 0.0, 0.0); 3] };
         let mut op = Operator::new(&traj, Pose2::default(), 3, 0.05, 0.1);
         // On track: the planned command.
-        let cmd = op
-            .next_command(&Pose2::default(), &traj.commands[0])
-            .unwrap();
-        assert!(
-            (cmd.dx_m - 0.1).abs() < 1e-12 && cmd.dy_m.abs() < 1e-12 && cmd.dyaw_rad.abs() < 1e-12
-        );
+        let cmd = op.next_command(&Pose2::default(), &traj.commands[0]).unwrap();
+        assert!((cmd.dx_m - 0.1).abs() < 1e-12 && cmd.dy_m.abs() < 1e-12 && cmd.dyaw_rad.abs() < 1e-12);
         // 2 cm to the left and turned 0.05 rad left: step right and turn back.
         let off = Pose2::new(0.1, 0.02, 0.05);
         let cmd = op.next_command(&off, &traj.commands[1]).unwrap();
-        assert!(
-            cmd.dy_m < -0.015 && (cmd.dyaw_rad + 0.05).abs() < 1e-12,
-            "{cmd:?}"
-        );
+        assert!(cmd.dy_m < -0.015 && (cmd.dyaw_rad + 0.05).abs() < 1e-12, "{cmd:?}");
         // Far off: the correction is limited.
-        let cmd = op
-            .next_command(&Pose2::new(0.0, 1.0, 0.0), &traj.commands[2])
-            .unwrap();
+        let cmd = op.next_command(&Pose2::new(0.0, 1.0, 0.0), &traj.commands[2]).unwrap();
         assert!((cmd.dy_m + 0.05).abs() < 1e-12);
-        assert!(
-            op.next_command(&Pose2::default(), &traj.commands[2])
-                .is_none()
-        );
+        assert!(op.next_command(&Pose2::default(), &traj.commands[2]).is_none());
     }
 }

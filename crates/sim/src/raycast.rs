@@ -29,16 +29,8 @@ impl World {
         let t_for = |p: f64, d: f64, b: f64| if d == 0.0 { f64::INFINITY } else { (b - p) / d };
         let mut t_max_x = t_for(x_m, dx, next_boundary(cell.ix, step_x));
         let mut t_max_y = t_for(y_m, dy, next_boundary(cell.iy, step_y));
-        let t_dx = if dx == 0.0 {
-            f64::INFINITY
-        } else {
-            res / dx.abs()
-        };
-        let t_dy = if dy == 0.0 {
-            f64::INFINITY
-        } else {
-            res / dy.abs()
-        };
+        let t_dx = if dx == 0.0 { f64::INFINITY } else { res / dx.abs() };
+        let t_dy = if dy == 0.0 { f64::INFINITY } else { res / dy.abs() };
         loop {
             let t = if t_max_x < t_max_y {
                 cell.ix += step_x;
@@ -55,10 +47,7 @@ impl World {
                 return None;
             }
             if self.is_occupied(cell) {
-                return Some(RayHit {
-                    range_m: t.max(0.0),
-                    cell,
-                });
+                return Some(RayHit { range_m: t.max(0.0), cell });
             }
         }
     }
@@ -71,15 +60,8 @@ mod tests {
 
     #[test]
     fn ray_hits_wall_at_known_distance() {
-        let mut w = World::new_filled(
-            0.1,
-            CellBounds {
-                min: Cell::new(-20, -20),
-                width: 40,
-                height: 40,
-            },
-            CellKind::Free,
-        );
+        let mut w =
+            World::new_filled(0.1, CellBounds { min: Cell::new(-20, -20), width: 40, height: 40 }, CellKind::Free);
         for iy in -20..20 {
             w.set_kind(Cell::new(10, iy), CellKind::Occupied); // x = 1.0
         }

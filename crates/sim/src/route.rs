@@ -66,16 +66,8 @@ pub fn generate_route(
     // 6 mm beyond the body so that the 5 mm sweep margin of `drive_leg` always holds in it.
     let safe = world.drivable_mask(radius + 0.006);
     let roomy = world.drivable_mask(radius + config.clearance_m.max(0.0));
-    let step_m = if config.step_m > 0.0 {
-        config.step_m
-    } else {
-        0.05
-    };
-    let max_turn = if config.max_turn_rad > 0.0 {
-        config.max_turn_rad
-    } else {
-        15f64.to_radians()
-    };
+    let step_m = if config.step_m > 0.0 { config.step_m } else { 0.05 };
+    let max_turn = if config.max_turn_rad > 0.0 { config.max_turn_rad } else { 15f64.to_radians() };
     let mut pose = start;
     let mut commands: Vec<MotionCommand> = Vec::with_capacity(config.steps);
     let mut visits: HashMap<(i64, i64), u32> = HashMap::new();
@@ -88,27 +80,17 @@ pub fn generate_route(
         let (dist, prev) = dijkstra(&b, &safe, &roomy, si);
         // Candidate waypoints: roomy cells far enough along the path.
         let min_cost = config.min_leg_m / res;
-        let reachable: Vec<usize> = (0..b.len())
-            .filter(|&i| roomy[i] && dist[i].is_finite())
-            .collect();
+        let reachable: Vec<usize> = (0..b.len()).filter(|&i| roomy[i] && dist[i].is_finite()).collect();
         if reachable.is_empty() {
             break;
         }
-        let far: Vec<usize> = reachable
-            .iter()
-            .copied()
-            .filter(|&i| dist[i] >= min_cost)
-            .collect();
+        let far: Vec<usize> = reachable.iter().copied().filter(|&i| dist[i] >= min_cost).collect();
         let pool = if far.is_empty() { &reachable } else { &far };
         let mut best: Option<(u32, Reverse<u64>, usize)> = None;
         for _ in 0..config.candidates.max(1) {
             let i = pool[rng.random_range(0..pool.len())];
             let (x, y) = g.center_of(b.cell_at(i));
-            let key = (
-                *visits.get(&block(x, y)).unwrap_or(&0),
-                Reverse(dist[i] as u64),
-                i,
-            );
+            let key = (*visits.get(&block(x, y)).unwrap_or(&0), Reverse(dist[i] as u64), i);
             if best.is_none_or(|bk| key < bk) {
                 best = Some(key);
             }
@@ -155,15 +137,7 @@ pub fn generate_route(
     while commands.len() < config.steps {
         let c = commands[i];
         // Pad by turning in place (always collision-free) when stuck.
-        commands.push(MotionCommand::new(
-            0.0,
-            0.0,
-            if c.dyaw_rad != 0.0 {
-                c.dyaw_rad
-            } else {
-                max_turn
-            },
-        ));
+        commands.push(MotionCommand::new(0.0, 0.0, if c.dyaw_rad != 0.0 { c.dyaw_rad } else { max_turn }));
         i += 1;
     }
     commands.truncate(config.steps);
@@ -206,27 +180,14 @@ fn dijkstra(
             continue;
         }
         let c = b.cell_at(i);
-        for (dx, dy) in [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ] {
+        for (dx, dy) in [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)] {
             let Some(j) = b.index(Cell::new(c.ix + dx, c.iy + dy)) else {
                 continue;
             };
             if !safe[j] {
                 continue;
             }
-            let step = if dx != 0 && dy != 0 {
-                std::f64::consts::SQRT_2
-            } else {
-                1.0
-            };
+            let step = if dx != 0 && dy != 0 { std::f64::consts::SQRT_2 } else { 1.0 };
             let nd = d + step * if roomy[j] { 1.0 } else { 6.0 };
             if nd + 1e-9 < dist[j] {
                 dist[j] = nd;
@@ -245,9 +206,7 @@ fn line_in_mask(world: &World, mask: &[bool], a: (f64, f64), b: (f64, f64)) -> b
     let n = ((len / (0.1 * res)).ceil() as usize).max(1);
     (0..=n).all(|i| {
         let t = i as f64 / n as f64;
-        let c = world
-            .geometry()
-            .cell_of(a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1));
+        let c = world.geometry().cell_of(a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1));
         world.bounds().index(c).is_some_and(|k| mask[k])
     })
 }

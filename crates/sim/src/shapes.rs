@@ -55,33 +55,12 @@ impl Shape {
     /// Axis-aligned bounds `(x_min, y_min, x_max, y_max)` in metres.
     pub fn bounds_m(&self) -> (f64, f64, f64, f64) {
         match *self {
-            Shape::Segment {
-                x0_m,
-                y0_m,
-                x1_m,
-                y1_m,
-                thickness_m,
-            } => {
+            Shape::Segment { x0_m, y0_m, x1_m, y1_m, thickness_m } => {
                 let r = 0.5 * thickness_m;
-                (
-                    x0_m.min(x1_m) - r,
-                    y0_m.min(y1_m) - r,
-                    x0_m.max(x1_m) + r,
-                    y0_m.max(y1_m) + r,
-                )
+                (x0_m.min(x1_m) - r, y0_m.min(y1_m) - r, x0_m.max(x1_m) + r, y0_m.max(y1_m) + r)
             }
-            Shape::Box {
-                x_min_m,
-                y_min_m,
-                x_max_m,
-                y_max_m,
-            } => (x_min_m, y_min_m, x_max_m, y_max_m),
-            Shape::Circle { x_m, y_m, radius_m } => (
-                x_m - radius_m,
-                y_m - radius_m,
-                x_m + radius_m,
-                y_m + radius_m,
-            ),
+            Shape::Box { x_min_m, y_min_m, x_max_m, y_max_m } => (x_min_m, y_min_m, x_max_m, y_max_m),
+            Shape::Circle { x_m, y_m, radius_m } => (x_m - radius_m, y_m - radius_m, x_m + radius_m, y_m + radius_m),
         }
     }
 
@@ -95,30 +74,14 @@ impl Shape {
             y1: (cell.iy + 1) as f64 * res,
         };
         match *self {
-            Shape::Segment {
-                x0_m,
-                y0_m,
-                x1_m,
-                y1_m,
-                thickness_m,
-            } => {
+            Shape::Segment { x0_m, y0_m, x1_m, y1_m, thickness_m } => {
                 let r = (0.5 * thickness_m).max(MIN_RADIUS_M);
                 sq.distance_to_segment(x0_m, y0_m, x1_m, y1_m) < r - EPS_M
             }
-            Shape::Box {
-                x_min_m,
-                y_min_m,
-                x_max_m,
-                y_max_m,
-            } => {
-                x_min_m + EPS_M < sq.x1
-                    && sq.x0 < x_max_m - EPS_M
-                    && y_min_m + EPS_M < sq.y1
-                    && sq.y0 < y_max_m - EPS_M
+            Shape::Box { x_min_m, y_min_m, x_max_m, y_max_m } => {
+                x_min_m + EPS_M < sq.x1 && sq.x0 < x_max_m - EPS_M && y_min_m + EPS_M < sq.y1 && sq.y0 < y_max_m - EPS_M
             }
-            Shape::Circle { x_m, y_m, radius_m } => {
-                sq.distance_to_point(x_m, y_m) < radius_m - EPS_M
-            }
+            Shape::Circle { x_m, y_m, radius_m } => sq.distance_to_point(x_m, y_m) < radius_m - EPS_M,
         }
     }
 
@@ -144,25 +107,10 @@ impl Shape {
         let (bx0, by0, bx1, by1) = self.bounds_m();
         let (dx, dy) = (x_m - 0.5 * (bx0 + bx1), y_m - 0.5 * (by0 + by1));
         match *self {
-            Shape::Segment {
-                x0_m,
-                y0_m,
-                x1_m,
-                y1_m,
-                thickness_m,
-            } => Shape::Segment {
-                x0_m: x0_m + dx,
-                y0_m: y0_m + dy,
-                x1_m: x1_m + dx,
-                y1_m: y1_m + dy,
-                thickness_m,
-            },
-            Shape::Box {
-                x_min_m,
-                y_min_m,
-                x_max_m,
-                y_max_m,
-            } => Shape::Box {
+            Shape::Segment { x0_m, y0_m, x1_m, y1_m, thickness_m } => {
+                Shape::Segment { x0_m: x0_m + dx, y0_m: y0_m + dy, x1_m: x1_m + dx, y1_m: y1_m + dy, thickness_m }
+            }
+            Shape::Box { x_min_m, y_min_m, x_max_m, y_max_m } => Shape::Box {
                 x_min_m: x_min_m + dx,
                 y_min_m: y_min_m + dy,
                 x_max_m: x_max_m + dx,
@@ -195,12 +143,7 @@ impl Square {
         let (dx, dy) = (x1 - x0, y1 - y0);
         let mut t0 = 0.0f64;
         let mut t1 = 1.0f64;
-        for (p, q) in [
-            (-dx, x0 - self.x0),
-            (dx, self.x1 - x0),
-            (-dy, y0 - self.y0),
-            (dy, self.y1 - y0),
-        ] {
+        for (p, q) in [(-dx, x0 - self.x0), (dx, self.x1 - x0), (-dy, y0 - self.y0), (dy, self.y1 - y0)] {
             if p == 0.0 {
                 if q < 0.0 {
                     return false;
@@ -223,15 +166,8 @@ impl Square {
             return 0.0;
         }
         // Both convex and disjoint: the closest pair has an endpoint or a corner in it.
-        let mut d = self
-            .distance_to_point(x0, y0)
-            .min(self.distance_to_point(x1, y1));
-        for (cx, cy) in [
-            (self.x0, self.y0),
-            (self.x1, self.y0),
-            (self.x0, self.y1),
-            (self.x1, self.y1),
-        ] {
+        let mut d = self.distance_to_point(x0, y0).min(self.distance_to_point(x1, y1));
+        for (cx, cy) in [(self.x0, self.y0), (self.x1, self.y0), (self.x0, self.y1), (self.x1, self.y1)] {
             d = d.min(point_segment_distance(cx, cy, x0, y0, x1, y1));
         }
         d
@@ -242,11 +178,7 @@ impl Square {
 pub(crate) fn point_segment_distance(px: f64, py: f64, x0: f64, y0: f64, x1: f64, y1: f64) -> f64 {
     let (dx, dy) = (x1 - x0, y1 - y0);
     let len2 = dx * dx + dy * dy;
-    let t = if len2 > 0.0 {
-        (((px - x0) * dx + (py - y0) * dy) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
+    let t = if len2 > 0.0 { (((px - x0) * dx + (py - y0) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
     (px - (x0 + t * dx)).hypot(py - (y0 + t * dy))
 }
 
@@ -264,52 +196,23 @@ mod tests {
         let g = CellGeometry::new(0.1);
         // Centreline inside row 0, thickness below a cell: exactly row 0, columns 0..=2
         // (round caps reach 0.02 past the ends, into columns 0 and 2 only).
-        let s = Shape::Segment {
-            x0_m: 0.05,
-            y0_m: 0.05,
-            x1_m: 0.25,
-            y1_m: 0.05,
-            thickness_m: 0.02,
-        };
+        let s = Shape::Segment { x0_m: 0.05, y0_m: 0.05, x1_m: 0.25, y1_m: 0.05, thickness_m: 0.02 };
         let cells = sorted(s.cells(&g));
-        assert_eq!(
-            cells,
-            vec![Cell::new(0, 0), Cell::new(1, 0), Cell::new(2, 0)]
-        );
+        assert_eq!(cells, vec![Cell::new(0, 0), Cell::new(1, 0), Cell::new(2, 0)]);
     }
 
     #[test]
     fn wall_on_a_cell_boundary_marks_both_rows() {
         let g = CellGeometry::new(0.1);
-        let s = Shape::Segment {
-            x0_m: 0.05,
-            y0_m: 0.0,
-            x1_m: 0.15,
-            y1_m: 0.0,
-            thickness_m: 0.0,
-        };
+        let s = Shape::Segment { x0_m: 0.05, y0_m: 0.0, x1_m: 0.15, y1_m: 0.0, thickness_m: 0.0 };
         let cells = sorted(s.cells(&g));
-        assert_eq!(
-            cells,
-            vec![
-                Cell::new(0, -1),
-                Cell::new(0, 0),
-                Cell::new(1, -1),
-                Cell::new(1, 0)
-            ]
-        );
+        assert_eq!(cells, vec![Cell::new(0, -1), Cell::new(0, 0), Cell::new(1, -1), Cell::new(1, 0)]);
     }
 
     #[test]
     fn diagonal_wall_is_four_connected() {
         let g = CellGeometry::new(0.05);
-        let s = Shape::Segment {
-            x0_m: 0.01,
-            y0_m: 0.02,
-            x1_m: 1.03,
-            y1_m: 0.97,
-            thickness_m: 0.0,
-        };
+        let s = Shape::Segment { x0_m: 0.01, y0_m: 0.02, x1_m: 1.03, y1_m: 0.97, thickness_m: 0.0 };
         let cells: std::collections::HashSet<Cell> = s.cells(&g).into_iter().collect();
         // Walk the centreline finely: every sample's cell is covered, and consecutive samples'
         // cells share an edge or are linked through a covered cell that shares edges with both.
@@ -331,29 +234,14 @@ mod tests {
     #[test]
     fn box_and_circle_cell_by_cell() {
         let g = CellGeometry::new(1.0);
-        let b = Shape::Box {
-            x_min_m: -1.0,
-            y_min_m: 0.0,
-            x_max_m: 1.0,
-            y_max_m: 0.5,
-        };
+        let b = Shape::Box { x_min_m: -1.0, y_min_m: 0.0, x_max_m: 1.0, y_max_m: 0.5 };
         assert_eq!(sorted(b.cells(&g)), vec![Cell::new(-1, 0), Cell::new(0, 0)]);
-        let c = Shape::Circle {
-            x_m: 0.5,
-            y_m: 0.5,
-            radius_m: 0.6,
-        };
+        let c = Shape::Circle { x_m: 0.5, y_m: 0.5, radius_m: 0.6 };
         // The centre cell plus its 4 edge neighbours (distance 0.5 < 0.6), not the corners
         // (distance 0.707).
         assert_eq!(
             sorted(c.cells(&g)),
-            vec![
-                Cell::new(-1, 0),
-                Cell::new(0, -1),
-                Cell::new(0, 0),
-                Cell::new(0, 1),
-                Cell::new(1, 0)
-            ]
+            vec![Cell::new(-1, 0), Cell::new(0, -1), Cell::new(0, 0), Cell::new(0, 1), Cell::new(1, 0)]
         );
     }
 }

@@ -16,9 +16,7 @@ const MAX_RAYS: usize = 2048;
 /// The bearings (relative to the cone's axis) of the rays covering a cone.
 pub fn cone_ray_offsets_rad(mount: &SonarMount, resolution_m: f64) -> impl Iterator<Item = f64> {
     let half = mount.half_opening_rad().max(0.0);
-    let step = 0.5f64
-        .to_radians()
-        .min(resolution_m / mount.max_range_m.max(resolution_m));
+    let step = 0.5f64.to_radians().min(resolution_m / mount.max_range_m.max(resolution_m));
     let n = (((2.0 * half) / step).ceil() as usize).clamp(1, MAX_RAYS - 2);
     // An even count of intervals puts a ray on the axis.
     let n = n + n % 2;
@@ -28,12 +26,7 @@ pub fn cone_ray_offsets_rad(mount: &SonarMount, resolution_m: f64) -> impl Itera
 impl World {
     /// Every ray's first hit inside the cone of `mount` at `world_from_sensor` within its maximum
     /// range, passed to `visit`.
-    pub fn for_each_cone_hit(
-        &self,
-        world_from_sensor: &Pose2,
-        mount: &SonarMount,
-        mut visit: impl FnMut(RayHit),
-    ) {
+    pub fn for_each_cone_hit(&self, world_from_sensor: &Pose2, mount: &SonarMount, mut visit: impl FnMut(RayHit)) {
         for off in cone_ray_offsets_rad(mount, self.resolution_m()) {
             if let Some(h) = self.raycast(
                 world_from_sensor.x_m,
@@ -54,8 +47,7 @@ impl World {
         for off in cone_ray_offsets_rad(mount, self.resolution_m()) {
             // Later rays only need to go as far as the nearest hit so far.
             let angle = world_from_sensor.yaw_rad + off;
-            if let Some(h) =
-                self.raycast(world_from_sensor.x_m, world_from_sensor.y_m, angle, reach_m)
+            if let Some(h) = self.raycast(world_from_sensor.x_m, world_from_sensor.y_m, angle, reach_m)
                 && best.is_none_or(|b| h.range_m < b.range_m)
             {
                 reach_m = h.range_m;
@@ -83,15 +75,8 @@ mod tests {
 
     #[test]
     fn nearest_in_cone_not_along_axis() {
-        let mut w = World::new_filled(
-            0.01,
-            CellBounds {
-                min: Cell::new(-300, -300),
-                width: 600,
-                height: 600,
-            },
-            CellKind::Free,
-        );
+        let mut w =
+            World::new_filled(0.01, CellBounds { min: Cell::new(-300, -300), width: 600, height: 600 }, CellKind::Free);
         // A post 0.5 m away at 7 degrees off axis (inside the 7.5 degree half-cone).
         let a = 7f64.to_radians();
         let post = w.geometry().cell_of(0.5 * a.cos(), 0.5 * a.sin());
@@ -102,10 +87,7 @@ mod tests {
         // Outside the cone (at 9 degrees) it is not seen; the raster edge at 3 m is.
         w.set_kind(post, CellKind::Free);
         let b = 9f64.to_radians();
-        w.set_kind(
-            w.geometry().cell_of(0.5 * b.cos(), 0.5 * b.sin()),
-            CellKind::Occupied,
-        );
+        w.set_kind(w.geometry().cell_of(0.5 * b.cos(), 0.5 * b.sin()), CellKind::Occupied);
         let h = w.nearest_in_cone(&Pose2::default(), &m).unwrap();
         assert!(h.range_m > 2.9, "{h:?}");
     }

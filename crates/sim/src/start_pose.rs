@@ -21,12 +21,13 @@ impl World {
             !self.disk_collides(x, y, radius_m)
         };
         let free = |c: Cell| !self.is_occupied(c);
-        self.nearest_cell_from_origin(fits)
-            .or_else(|| self.nearest_cell_from_origin(free))
-            .map_or(Pose2::default(), |c| {
+        self.nearest_cell_from_origin(fits).or_else(|| self.nearest_cell_from_origin(free)).map_or(
+            Pose2::default(),
+            |c| {
                 let (x, y) = self.geometry().center_of(c);
                 Pose2::new(x, y, 0.0)
-            })
+            },
+        )
     }
 
     /// Breadth-first (4-connected, over all cells of the raster) from the cell nearest to the
@@ -71,29 +72,16 @@ mod tests {
 
     #[test]
     fn rule_order() {
-        let mut w = World::new_filled(
-            0.1,
-            CellBounds {
-                min: Cell::new(-10, -10),
-                width: 20,
-                height: 20,
-            },
-            CellKind::Free,
-        );
+        let mut w =
+            World::new_filled(0.1, CellBounds { min: Cell::new(-10, -10), width: 20, height: 20 }, CellKind::Free);
         assert_eq!(w.start_pose(None, 0.08), Pose2::default());
         // Block the origin's neighbourhood: the start moves to the nearest cell where it fits.
-        w.set_kinds(
-            (-1..=1).flat_map(|ix| (-1..=1).map(move |iy| Cell::new(ix, iy))),
-            CellKind::Occupied,
-        );
+        w.set_kinds((-1..=1).flat_map(|ix| (-1..=1).map(move |iy| Cell::new(ix, iy))), CellKind::Occupied);
         let p = w.start_pose(None, 0.08);
         assert!(!w.disk_collides(p.x_m, p.y_m, 0.08));
         assert!(p.x_m.hypot(p.y_m) < 0.5, "{p:?}");
         w.start = Some(Pose2::new(0.5, 0.5, 1.0));
         assert_eq!(w.start_pose(None, 0.08), Pose2::new(0.5, 0.5, 1.0));
-        assert_eq!(
-            w.start_pose(Some(Pose2::new(-0.5, 0.0, 0.0)), 0.08).x_m,
-            -0.5
-        );
+        assert_eq!(w.start_pose(Some(Pose2::new(-0.5, 0.0, 0.0)), 0.08).x_m, -0.5);
     }
 }

@@ -33,10 +33,7 @@ pub struct Trajectory {
 impl Trajectory {
     /// Reads and parses a trajectory file.
     pub fn load(path: &Path) -> Result<Trajectory, SimError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_owned(), source })?;
         Self::parse(&text, path)
     }
 
@@ -74,20 +71,12 @@ impl Trajectory {
                     return Err(err(line_no, col(1), "unexpected text after `}`".into()));
                 }
                 if stack.len() == 1 {
-                    return Err(err(
-                        line_no,
-                        col(0),
-                        "`}` without a matching `repeat`".into(),
-                    ));
+                    return Err(err(line_no, col(0), "`}` without a matching `repeat`".into()));
                 }
                 let (n, body, _) = stack.pop().unwrap_or_default();
                 let top = &mut stack.last_mut().expect("root block").1;
                 if top.len() + body.len().saturating_mul(n) > MAX_COMMANDS {
-                    return Err(err(
-                        line_no,
-                        col(0),
-                        format!("more than {MAX_COMMANDS} commands"),
-                    ));
+                    return Err(err(line_no, col(0), format!("more than {MAX_COMMANDS} commands")));
                 }
                 for _ in 0..n {
                     top.extend_from_slice(&body);
@@ -101,10 +90,7 @@ impl Trajectory {
                 return Err(err(
                     line_no,
                     col(first),
-                    format!(
-                        "expected `dx_m dy_m dyaw_deg` (3 numbers), found {} token(s)",
-                        nums.len()
-                    ),
+                    format!("expected `dx_m dy_m dyaw_deg` (3 numbers), found {} token(s)", nums.len()),
                 ));
             }
             let mut v = [0.0; 3];
@@ -117,22 +103,14 @@ impl Trajectory {
             }
             let top = &mut stack.last_mut().expect("root block").1;
             if top.len().saturating_add(count) > MAX_COMMANDS {
-                return Err(err(
-                    line_no,
-                    col(0),
-                    format!("more than {MAX_COMMANDS} commands"),
-                ));
+                return Err(err(line_no, col(0), format!("more than {MAX_COMMANDS} commands")));
             }
             let cmd = MotionCommand::new(v[0], v[1], v[2].to_radians());
             top.extend(std::iter::repeat_n(cmd, count));
         }
         if stack.len() > 1 {
             let line = stack.last().map_or(0, |b| b.2);
-            return Err(err(
-                line,
-                1,
-                "`repeat` block is never closed with `}`".into(),
-            ));
+            return Err(err(line, 1, "`repeat` block is never closed with `}`".into()));
         }
         let commands = stack.pop().map(|b| b.1).unwrap_or_default();
         Ok(Trajectory { commands })
@@ -158,12 +136,7 @@ impl Trajectory {
     pub fn to_text(&self) -> String {
         let mut s = String::from("# dx_m dy_m dyaw_deg\n");
         for c in &self.commands {
-            s.push_str(&format!(
-                "{} {} {}\n",
-                c.dx_m,
-                c.dy_m,
-                c.dyaw_rad.to_degrees()
-            ));
+            s.push_str(&format!("{} {} {}\n", c.dx_m, c.dy_m, c.dyaw_rad.to_degrees()));
         }
         s
     }
@@ -210,7 +183,10 @@ mod tests {
 
     #[test]
     fn commands_repeats_and_blocks() {
-        let t = parse("# hi\n\n0.05 0 0\n3x 0.1 0 0 # c\n2 x 0 0 90\nrepeat 2 {\n repeat 2 {\n  0 0.01 0\n }\n 0 0 -1\n}\n").unwrap();
+        let t = parse(
+            "# hi\n\n0.05 0 0\n3x 0.1 0 0 # c\n2 x 0 0 90\nrepeat 2 {\n repeat 2 {\n  0 0.01 0\n }\n 0 0 -1\n}\n",
+        )
+        .unwrap();
         assert_eq!(t.len(), 1 + 3 + 2 + 2 * (2 + 1));
         assert_eq!(t.commands[0], MotionCommand::new(0.05, 0.0, 0.0));
         assert!((t.commands[4].dyaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
@@ -225,10 +201,7 @@ mod tests {
         let e = parse("0 0\n").unwrap_err().to_string();
         assert!(e.starts_with("t.traj:1:1: expected"), "{e}");
         let e = parse("\nrepeat 2 {\n0 0 0\n").unwrap_err().to_string();
-        assert!(
-            e.starts_with("t.traj:2:1:") && e.contains("never closed"),
-            "{e}"
-        );
+        assert!(e.starts_with("t.traj:2:1:") && e.contains("never closed"), "{e}");
         let e = parse("}\n").unwrap_err().to_string();
         assert!(e.starts_with("t.traj:1:1:"), "{e}");
         assert!(parse("99999999999x 0 0 0").is_err());

@@ -68,10 +68,7 @@ pub struct CellBounds {
 impl CellBounds {
     /// The upper-right cell (inclusive).
     pub fn max(&self) -> Cell {
-        Cell::new(
-            self.min.ix + self.width as i32 - 1,
-            self.min.iy + self.height as i32 - 1,
-        )
+        Cell::new(self.min.ix + self.width as i32 - 1, self.min.iy + self.height as i32 - 1)
     }
 
     /// Row-major index of a cell, or `None` outside.
@@ -89,10 +86,7 @@ impl CellBounds {
     /// The cell at a row-major index.
     #[inline]
     pub fn cell_at(&self, index: usize) -> Cell {
-        Cell::new(
-            self.min.ix + (index % self.width) as i32,
-            self.min.iy + (index / self.width) as i32,
-        )
+        Cell::new(self.min.ix + (index % self.width) as i32, self.min.iy + (index / self.width) as i32)
     }
 
     /// Number of cells.
@@ -168,12 +162,7 @@ impl World {
     pub fn bounds_m(&self) -> (f64, f64, f64, f64) {
         let r = self.resolution_m();
         let max = self.bounds.max();
-        (
-            self.bounds.min.ix as f64 * r,
-            self.bounds.min.iy as f64 * r,
-            (max.ix + 1) as f64 * r,
-            (max.iy + 1) as f64 * r,
-        )
+        (self.bounds.min.ix as f64 * r, self.bounds.min.iy as f64 * r, (max.ix + 1) as f64 * r, (max.iy + 1) as f64 * r)
     }
 
     /// Whether a cell is solid right now (static obstacle, unknown, closed door, movable obstacle,
@@ -191,9 +180,7 @@ impl World {
 
     /// The static kind of a cell (ignoring doors and movable obstacles); `Unknown` outside.
     pub fn kind(&self, cell: Cell) -> CellKind {
-        self.bounds
-            .index(cell)
-            .map_or(CellKind::Unknown, |i| self.kinds[i])
+        self.bounds.index(cell).map_or(CellKind::Unknown, |i| self.kinds[i])
     }
 
     /// Sets the static kind of a cell inside the raster (ignored outside).
@@ -216,21 +203,13 @@ impl World {
 
     /// Every solid cell inside the raster, in row-major order.
     pub fn occupied_cells(&self) -> impl Iterator<Item = Cell> + '_ {
-        self.solid
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| **s)
-            .map(|(i, _)| self.bounds.cell_at(i))
+        self.solid.iter().enumerate().filter(|(_, s)| **s).map(|(i, _)| self.bounds.cell_at(i))
     }
 
     /// Every cell that is free right now (genuinely free and not covered by a closed door or an
     /// obstacle), in row-major order.
     pub fn free_cells(&self) -> impl Iterator<Item = Cell> + '_ {
-        self.solid
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| !**s)
-            .map(|(i, _)| self.bounds.cell_at(i))
+        self.solid.iter().enumerate().filter(|(_, s)| !**s).map(|(i, _)| self.bounds.cell_at(i))
     }
 
     /// The doors.
@@ -246,33 +225,20 @@ impl World {
     /// Adds a door (its cells solid while closed).
     pub fn add_door(&mut self, id: impl Into<String>, shape: Shape, open: bool) {
         let cells = shape.cells(&self.geometry);
-        self.doors.push(Door {
-            id: id.into(),
-            shape,
-            open,
-            cells,
-        });
+        self.doors.push(Door { id: id.into(), shape, open, cells });
         self.rebuild_solid();
     }
 
     /// Adds a movable obstacle.
     pub fn add_movable(&mut self, id: impl Into<String>, shape: Shape) {
         let cells = shape.cells(&self.geometry);
-        self.movables.push(MovableObstacle {
-            id: id.into(),
-            shape,
-            cells,
-        });
+        self.movables.push(MovableObstacle { id: id.into(), shape, cells });
         self.rebuild_solid();
     }
 
     /// Opens or closes a door.
     pub fn set_door_open(&mut self, id: &str, open: bool) -> Result<(), SimError> {
-        let door = self
-            .doors
-            .iter_mut()
-            .find(|d| d.id == id)
-            .ok_or_else(|| SimError::UnknownDoor(id.to_owned()))?;
+        let door = self.doors.iter_mut().find(|d| d.id == id).ok_or_else(|| SimError::UnknownDoor(id.to_owned()))?;
         door.open = open;
         self.rebuild_solid();
         Ok(())
@@ -287,11 +253,8 @@ impl World {
             )));
         }
         let geometry = self.geometry;
-        let ob = self
-            .movables
-            .iter_mut()
-            .find(|m| m.id == id)
-            .ok_or_else(|| SimError::UnknownObstacle(id.to_owned()))?;
+        let ob =
+            self.movables.iter_mut().find(|m| m.id == id).ok_or_else(|| SimError::UnknownObstacle(id.to_owned()))?;
         ob.shape = ob.shape.centred_at(x_m, y_m);
         ob.cells = ob.shape.cells(&geometry);
         self.rebuild_solid();
@@ -319,15 +282,7 @@ mod tests {
     use super::*;
 
     fn empty() -> World {
-        World::new_filled(
-            0.1,
-            CellBounds {
-                min: Cell::new(-5, -5),
-                width: 10,
-                height: 10,
-            },
-            CellKind::Free,
-        )
+        World::new_filled(0.1, CellBounds { min: Cell::new(-5, -5), width: 10, height: 10 }, CellKind::Free)
     }
 
     #[test]
@@ -342,23 +297,13 @@ mod tests {
     #[test]
     fn doors_and_movables_toggle() {
         let mut w = empty();
-        let seg = Shape::Segment {
-            x0_m: 0.05,
-            y0_m: -0.45,
-            x1_m: 0.05,
-            y1_m: 0.45,
-            thickness_m: 0.05,
-        };
+        let seg = Shape::Segment { x0_m: 0.05, y0_m: -0.45, x1_m: 0.05, y1_m: 0.45, thickness_m: 0.05 };
         w.add_door("d", seg, false);
         assert!(w.is_occupied_at(0.05, 0.0));
         w.set_door_open("d", true).unwrap();
         assert!(!w.is_occupied_at(0.05, 0.0));
         assert!(w.set_door_open("nope", true).is_err());
-        let b = Shape::Circle {
-            x_m: -0.25,
-            y_m: -0.25,
-            radius_m: 0.04,
-        };
+        let b = Shape::Circle { x_m: -0.25, y_m: -0.25, radius_m: 0.04 };
         w.add_movable("m", b);
         assert!(w.is_occupied_at(-0.25, -0.25));
         w.move_obstacle("m", 0.35, 0.35).unwrap();

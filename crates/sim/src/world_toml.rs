@@ -152,23 +152,12 @@ struct Ctx<'a> {
 impl Ctx<'_> {
     fn at(&self, span: std::ops::Range<usize>, message: String) -> SimError {
         let (line, column) = line_col(self.text, span.start);
-        SimError::Parse {
-            path: self.path.to_owned(),
-            line,
-            column,
-            message,
-        }
+        SimError::Parse { path: self.path.to_owned(), line, column, message }
     }
 }
 
 fn segment(a: [f64; 2], b: [f64; 2], thickness_m: f64) -> Shape {
-    Shape::Segment {
-        x0_m: a[0],
-        y0_m: a[1],
-        x1_m: b[0],
-        y1_m: b[1],
-        thickness_m,
-    }
+    Shape::Segment { x0_m: a[0], y0_m: a[1], x1_m: b[0], y1_m: b[1], thickness_m }
 }
 
 fn finite(v: &[f64]) -> bool {
@@ -187,18 +176,10 @@ pub(crate) fn parse_world(
 ) -> Result<World, SimError> {
     let spec: WorldSpec = toml::from_str(text).map_err(|e| {
         let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
-        SimError::Parse {
-            path: path.to_owned(),
-            line,
-            column,
-            message: e.message().trim().to_owned(),
-        }
+        SimError::Parse { path: path.to_owned(), line, column, message: e.message().trim().to_owned() }
     })?;
     let ctx = Ctx { text, path };
-    let invalid = |message: String| SimError::Invalid {
-        path: path.to_owned(),
-        message,
-    };
+    let invalid = |message: String| SimError::Invalid { path: path.to_owned(), message };
     let res = spec.resolution_m;
     if !(res.is_finite() && res > 0.0) {
         return Err(invalid(format!("resolution_m must be positive, got {res}")));
@@ -237,27 +218,18 @@ pub(crate) fn parse_world(
         let (span, v) = (b.span(), b.get_ref());
         let (lo, hi) = match (v.min_m, v.max_m, v.center_m, v.size_m) {
             (Some(lo), Some(hi), None, None) => (lo, hi),
-            (None, None, Some(c), Some(s)) => (
-                [c[0] - 0.5 * s[0], c[1] - 0.5 * s[1]],
-                [c[0] + 0.5 * s[0], c[1] + 0.5 * s[1]],
-            ),
+            (None, None, Some(c), Some(s)) => {
+                ([c[0] - 0.5 * s[0], c[1] - 0.5 * s[1]], [c[0] + 0.5 * s[0], c[1] + 0.5 * s[1]])
+            }
             _ => {
-                return Err(ctx.at(
-                    span,
-                    "a box needs either `min_m` and `max_m`, or `center_m` and `size_m`".into(),
-                ));
+                return Err(ctx.at(span, "a box needs either `min_m` and `max_m`, or `center_m` and `size_m`".into()));
             }
         };
         if !finite(&[lo[0], lo[1], hi[0], hi[1]]) || lo[0] > hi[0] || lo[1] > hi[1] {
             return Err(ctx.at(span, "a box needs finite min_m <= max_m".into()));
         }
         if v.filled {
-            walls.push(Shape::Box {
-                x_min_m: lo[0],
-                y_min_m: lo[1],
-                x_max_m: hi[0],
-                y_max_m: hi[1],
-            });
+            walls.push(Shape::Box { x_min_m: lo[0], y_min_m: lo[1], x_max_m: hi[0], y_max_m: hi[1] });
         } else {
             let t = thickness(v.thickness_m, &span)?;
             let c = [lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]];
@@ -269,16 +241,9 @@ pub(crate) fn parse_world(
     for c in &spec.circles {
         let (span, v) = (c.span(), c.get_ref());
         if !finite(&[v.center_m[0], v.center_m[1], v.radius_m]) || v.radius_m <= 0.0 {
-            return Err(ctx.at(
-                span,
-                "a circle needs a finite centre and radius_m > 0".into(),
-            ));
+            return Err(ctx.at(span, "a circle needs a finite centre and radius_m > 0".into()));
         }
-        walls.push(Shape::Circle {
-            x_m: v.center_m[0],
-            y_m: v.center_m[1],
-            radius_m: v.radius_m,
-        });
+        walls.push(Shape::Circle { x_m: v.center_m[0], y_m: v.center_m[1], radius_m: v.radius_m });
     }
     let mut doors = Vec::new();
     for d in &spec.doors {
@@ -297,17 +262,10 @@ pub(crate) fn parse_world(
         let (span, v) = (m.span(), m.get_ref());
         let [x, y] = v.center_m;
         let shape = match (v.size_m, v.radius_m) {
-            (Some([w, h]), None) if finite(&[x, y, w, h]) && w > 0.0 && h > 0.0 => Shape::Box {
-                x_min_m: x - 0.5 * w,
-                y_min_m: y - 0.5 * h,
-                x_max_m: x + 0.5 * w,
-                y_max_m: y + 0.5 * h,
-            },
-            (None, Some(r)) if finite(&[x, y, r]) && r > 0.0 => Shape::Circle {
-                x_m: x,
-                y_m: y,
-                radius_m: r,
-            },
+            (Some([w, h]), None) if finite(&[x, y, w, h]) && w > 0.0 && h > 0.0 => {
+                Shape::Box { x_min_m: x - 0.5 * w, y_min_m: y - 0.5 * h, x_max_m: x + 0.5 * w, y_max_m: y + 0.5 * h }
+            }
+            (None, Some(r)) if finite(&[x, y, r]) && r > 0.0 => Shape::Circle { x_m: x, y_m: y, radius_m: r },
             _ => {
                 return Err(ctx.at(
                     span,
@@ -321,28 +279,17 @@ pub(crate) fn parse_world(
         movables.push((v.id.clone(), shape));
     }
     let start = match &spec.start {
-        Some(s) if finite(&[s.x_m, s.y_m, s.yaw_deg]) => {
-            Some(Pose2::new(s.x_m, s.y_m, s.yaw_deg.to_radians()))
-        }
+        Some(s) if finite(&[s.x_m, s.y_m, s.yaw_deg]) => Some(Pose2::new(s.x_m, s.y_m, s.yaw_deg.to_radians())),
         Some(_) => return Err(invalid("[start] must be finite".into())),
         None => None,
     };
 
     // Bounds of everything, plus the margin.
-    let mut bb = (
-        f64::INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::NEG_INFINITY,
-    );
+    let mut bb = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
     let mut grow = |b: (f64, f64, f64, f64)| {
         bb = (bb.0.min(b.0), bb.1.min(b.1), bb.2.max(b.2), bb.3.max(b.3));
     };
-    for s in walls
-        .iter()
-        .chain(doors.iter().map(|d| &d.1))
-        .chain(movables.iter().map(|m| &m.1))
-    {
+    for s in walls.iter().chain(doors.iter().map(|d| &d.1)).chain(movables.iter().map(|m| &m.1)) {
         grow(s.bounds_m());
     }
     if let Some(p) = start {
@@ -351,11 +298,7 @@ pub(crate) fn parse_world(
     if !bb.0.is_finite() {
         bb = (0.0, 0.0, 0.0, 0.0);
     }
-    let margin = if spec.margin_m.is_finite() {
-        spec.margin_m.max(0.0)
-    } else {
-        0.0
-    } + res;
+    let margin = if spec.margin_m.is_finite() { spec.margin_m.max(0.0) } else { 0.0 } + res;
     // Check the size in metres first, so that absurd coordinates cannot overflow cell indices.
     let (wm, hm) = (bb.2 - bb.0 + 2.0 * margin, bb.3 - bb.1 + 2.0 * margin);
     let limit_m = 1e6;
@@ -371,24 +314,15 @@ pub(crate) fn parse_world(
     let hi = geometry.cell_of(bb.2 + margin, bb.3 + margin);
     let (width, height) = ((hi.ix - lo.ix + 1) as usize, (hi.iy - lo.iy + 1) as usize);
     if width.saturating_mul(height) > MAX_CELLS {
-        return Err(invalid(format!(
-            "the world needs {width} x {height} cells at {res} m, more than {MAX_CELLS}"
-        )));
+        return Err(invalid(format!("the world needs {width} x {height} cells at {res} m, more than {MAX_CELLS}")));
     }
-    let bounds = CellBounds {
-        min: lo,
-        width,
-        height,
-    };
+    let bounds = CellBounds { min: lo, width, height };
     let mut world = World::new_filled(res, bounds, CellKind::Free);
     world.name = spec.name.clone().unwrap_or_else(|| default_name.to_owned());
     world.source = WorldSource::Native;
     world.start = start;
     world.recommended_map_resolution_m = spec.map_resolution_m.unwrap_or(res);
-    let cells: Vec<_> = walls
-        .iter()
-        .flat_map(|s| s.cells(world.geometry()))
-        .collect();
+    let cells: Vec<_> = walls.iter().flat_map(|s| s.cells(world.geometry())).collect();
     world.set_kinds(cells, CellKind::Occupied);
     for (id, shape, open) in doors {
         world.add_door(id, shape, open);
@@ -396,26 +330,16 @@ pub(crate) fn parse_world(
     for (id, shape) in movables {
         world.add_movable(id, shape);
     }
-    world.crawler = spec
-        .crawler
-        .as_ref()
-        .map(crawler_geometry)
-        .transpose()
-        .map_err(invalid)?;
+    world.crawler = spec.crawler.as_ref().map(crawler_geometry).transpose().map_err(invalid)?;
     world.trajectory = match (&spec.trajectory, &spec.trajectory_text) {
         (Some(_), Some(_)) => {
-            return Err(invalid(
-                "give either `trajectory` or `trajectory_text`, not both".into(),
-            ));
+            return Err(invalid("give either `trajectory` or `trajectory_text`, not both".into()));
         }
         (Some(file), None) => {
             let (text, tpath) = resolve(file)?;
             Some(Trajectory::parse(&text, &tpath)?)
         }
-        (None, Some(t)) => Some(Trajectory::parse(
-            t,
-            &path.with_extension("toml#trajectory_text"),
-        )?),
+        (None, Some(t)) => Some(Trajectory::parse(t, &path.with_extension("toml#trajectory_text"))?),
         (None, None) => None,
     };
     Ok(world)
@@ -443,24 +367,16 @@ fn crawler_geometry(spec: &CrawlerSpec) -> Result<CrawlerGeometry, String> {
 
 /// Loads a native world from a file; a `trajectory` is read relative to the file's folder.
 pub(crate) fn load_world(path: &Path) -> Result<World, SimError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_owned(), source })?;
     let base = path.parent().unwrap_or(Path::new(".")).to_owned();
-    let stem = path
-        .file_stem()
-        .map_or("world".into(), |s| s.to_string_lossy().into_owned());
+    let stem = path.file_stem().map_or("world".into(), |s| s.to_string_lossy().into_owned());
     parse_world(&text, path, &stem, &|f| read_relative(&base, f))
 }
 
 /// Reads `file` relative to `base`.
 pub(crate) fn read_relative(base: &Path, file: &str) -> Result<(String, PathBuf), SimError> {
     let p = base.join(file);
-    let text = std::fs::read_to_string(&p).map_err(|source| SimError::Io {
-        path: p.clone(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(&p).map_err(|source| SimError::Io { path: p.clone(), source })?;
     Ok((text, p))
 }
 
@@ -471,10 +387,7 @@ mod tests {
 
     fn parse(text: &str) -> Result<World, SimError> {
         parse_world(text, Path::new("w.toml"), "w", &|f| {
-            Err(SimError::Invalid {
-                path: f.into(),
-                message: "no files in tests".into(),
-            })
+            Err(SimError::Invalid { path: f.into(), message: "no files in tests".into() })
         })
     }
 
@@ -484,20 +397,8 @@ mod tests {
             "resolution_m = 0.1\nmargin_m = 0.0\n[[segments]]\nfrom_m = [0.05, 0.05]\nto_m = [0.25, 0.05]\nthickness_m = 0.02\n[[boxes]]\nmin_m = [0.0, 0.3]\nmax_m = [0.2, 0.4]\n",
         )
         .unwrap();
-        let occ: Vec<Cell> = w
-            .occupied_cells()
-            .filter(|c| w.kind(*c) == CellKind::Occupied)
-            .collect();
-        assert_eq!(
-            occ,
-            vec![
-                Cell::new(0, 0),
-                Cell::new(1, 0),
-                Cell::new(2, 0),
-                Cell::new(0, 3),
-                Cell::new(1, 3)
-            ]
-        );
+        let occ: Vec<Cell> = w.occupied_cells().filter(|c| w.kind(*c) == CellKind::Occupied).collect();
+        assert_eq!(occ, vec![Cell::new(0, 0), Cell::new(1, 0), Cell::new(2, 0), Cell::new(0, 3), Cell::new(1, 3)]);
         assert_eq!(w.bounds().min, Cell::new(-1, -1));
     }
 
@@ -527,17 +428,13 @@ mod tests {
 
     #[test]
     fn errors_have_line_and_column() {
-        let e = parse(
-            "resolution_m = 0.1\n\n[[segments]]\nfrom_m = [0, 0]\nto_m = [1, 0]\nthick = 3\n",
-        )
-        .unwrap_err()
-        .to_string();
+        let e = parse("resolution_m = 0.1\n\n[[segments]]\nfrom_m = [0, 0]\nto_m = [1, 0]\nthick = 3\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("w.toml:6:1:") && e.contains("thick"), "{e}");
         let e = parse("resolution_m = \"fine\"\n").unwrap_err().to_string();
         assert!(e.starts_with("w.toml:1:16:"), "{e}");
-        let e = parse("resolution_m = 0.1\n[[boxes]]\nmin_m = [0, 0]\n")
-            .unwrap_err()
-            .to_string();
+        let e = parse("resolution_m = 0.1\n[[boxes]]\nmin_m = [0, 0]\n").unwrap_err().to_string();
         assert!(e.starts_with("w.toml:2:") && e.contains("box needs"), "{e}");
         let e = parse("resolution_m = 0.01\n[[segments]]\nfrom_m = [-1e12, 0]\nto_m = [1e12, 0]\n")
             .unwrap_err()
@@ -545,9 +442,7 @@ mod tests {
         assert!(e.contains("more than"), "{e}");
         let e = parse("resolution_m = -1\n").unwrap_err().to_string();
         assert!(e.contains("resolution_m must be positive"), "{e}");
-        let e = parse("trajectory_text = \"0 0\"\n")
-            .unwrap_err()
-            .to_string();
+        let e = parse("trajectory_text = \"0 0\"\n").unwrap_err().to_string();
         assert!(e.contains(":1:1: expected"), "{e}");
     }
 }

@@ -6,20 +6,13 @@ use std::path::Path;
 
 /// A 6 m x 6 m open field at 0.01 m with a wall whose west face is at x = 1, plus `extra` TOML.
 fn field(extra: &str) -> World {
-    let text = format!(
-        "resolution_m = 0.01\nmargin_m = 3.0\n[[boxes]]\nmin_m = [1.0, -3.0]\nmax_m = [1.05, 3.0]\n{extra}"
-    );
+    let text =
+        format!("resolution_m = 0.01\nmargin_m = 3.0\n[[boxes]]\nmin_m = [1.0, -3.0]\nmax_m = [1.05, 3.0]\n{extra}");
     World::from_toml_str(&text, Path::new("."), "field").unwrap()
 }
 
 fn crawler(world: World, config: SimCrawlerConfig, seed: u64) -> SimCrawler {
-    SimCrawler::new(
-        world,
-        CrawlerGeometry::default(),
-        Pose2::default(),
-        config,
-        seed,
-    )
+    SimCrawler::new(world, CrawlerGeometry::default(), Pose2::default(), config, seed)
 }
 
 fn front(c: &mut SimCrawler) -> Option<f64> {
@@ -93,19 +86,10 @@ fn same_seed_same_run_other_seed_other_run() {
         let mut c = crawler(field(""), SimCrawlerConfig::default(), seed);
         let mut log = Vec::new();
         for i in 0..200 {
-            let cmd = if i % 20 < 10 {
-                MotionCommand::new(0.03, 0.0, 0.0)
-            } else {
-                MotionCommand::new(-0.03, 0.0, 0.1)
-            };
+            let cmd =
+                if i % 20 < 10 { MotionCommand::new(0.03, 0.0, 0.0) } else { MotionCommand::new(-0.03, 0.0, 0.1) };
             c.execute(cmd);
-            log.push(format!(
-                "{:?} {:?} {:?} {:?}",
-                c.true_pose(),
-                c.read_sonars(),
-                c.read_imu(),
-                c.read_imu_delta()
-            ));
+            log.push(format!("{:?} {:?} {:?} {:?}", c.true_pose(), c.read_sonars(), c.read_imu(), c.read_imu_delta()));
         }
         log
     };
@@ -169,10 +153,7 @@ fn imu_reads_yaw_and_its_change() {
         other => panic!("{other:?}"),
     }
     // A drifting bias shows in the absolute yaw but the robot does not turn.
-    let cfg = SimCrawlerConfig {
-        imu_bias_drift_rad_per_step: 1e-3,
-        ..SimCrawlerConfig::noise_free()
-    };
+    let cfg = SimCrawlerConfig { imu_bias_drift_rad_per_step: 1e-3, ..SimCrawlerConfig::noise_free() };
     let mut c = crawler(field(""), cfg, 1);
     for _ in 0..100 {
         c.execute(MotionCommand::new(0.0, 0.0, 0.0));

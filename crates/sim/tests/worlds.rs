@@ -6,36 +6,21 @@ use common::{replay_noise_free, worlds_dir};
 use sim::{World, default_world};
 
 fn check(name: &str, min_steps: usize) -> World {
-    let w =
-        World::load(&worlds_dir().join(format!("{name}.toml"))).unwrap_or_else(|e| panic!("{e}"));
+    let w = World::load(&worlds_dir().join(format!("{name}.toml"))).unwrap_or_else(|e| panic!("{e}"));
     let g = w.crawler.clone().unwrap_or_default();
     let start = w.start_pose(None, g.radius_m);
-    assert!(
-        !w.disk_collides(start.x_m, start.y_m, g.radius_m),
-        "{name}: start collides"
-    );
+    assert!(!w.disk_collides(start.x_m, start.y_m, g.radius_m), "{name}: start collides");
     let t = w.trajectory.clone().expect("a default trajectory");
     assert!(t.len() >= min_steps, "{name}: only {} steps", t.len());
     let (collisions, path) = replay_noise_free(&w, &g, start, &t);
     assert_eq!(collisions, 0, "{name}: the default trajectory collides");
     // The walk goes somewhere and the sonars see walls along it.
-    let (x0, y0, x1, y1) = path
-        .iter()
-        .fold((f64::MAX, f64::MAX, f64::MIN, f64::MIN), |b, p| {
-            (
-                b.0.min(p.x_m),
-                b.1.min(p.y_m),
-                b.2.max(p.x_m),
-                b.3.max(p.y_m),
-            )
-        });
+    let (x0, y0, x1, y1) = path.iter().fold((f64::MAX, f64::MAX, f64::MIN, f64::MIN), |b, p| {
+        (b.0.min(p.x_m), b.1.min(p.y_m), b.2.max(p.x_m), b.3.max(p.y_m))
+    });
     assert!(x1 - x0 > 0.3 && y1 - y0 > 0.2, "{name}: the path stays put");
     let sensed = w.wall_cells_sensed_along(&path, &g);
-    assert!(
-        sensed.len() > 50,
-        "{name}: only {} wall cells sensed",
-        sensed.len()
-    );
+    assert!(sensed.len() > 50, "{name}: only {} wall cells sensed", sensed.len());
     println!(
         "{name}: {} steps, {:.2} x {:.2} m at {} m, {} wall cells sensed",
         t.len(),
@@ -90,12 +75,8 @@ fn default_world_is_the_loop() {
 
 #[test]
 fn load_dispatches_on_extension() {
-    let e = World::load(std::path::Path::new("x.png"))
-        .unwrap_err()
-        .to_string();
+    let e = World::load(std::path::Path::new("x.png")).unwrap_err().to_string();
     assert!(e.contains("unsupported"), "{e}");
-    let e = World::load(&worlds_dir().join("nope.toml"))
-        .unwrap_err()
-        .to_string();
+    let e = World::load(&worlds_dir().join("nope.toml")).unwrap_err().to_string();
     assert!(e.contains("nope.toml"), "{e}");
 }

@@ -6,11 +6,7 @@ use std::f64::consts::PI;
 pub fn wrap_angle_rad(angle_rad: f64) -> f64 {
     let wrapped = (angle_rad + PI).rem_euclid(2.0 * PI) - PI;
     // rem_euclid can return exactly 2*pi for tiny negative inputs through rounding.
-    if wrapped >= PI {
-        wrapped - 2.0 * PI
-    } else {
-        wrapped
-    }
+    if wrapped >= PI { wrapped - 2.0 * PI } else { wrapped }
 }
 
 /// Signed difference `a - b` wrapped to [-pi, pi): the seed's `angdiff`.
@@ -23,9 +19,7 @@ pub fn angle_diff_rad(a_rad: f64, b_rad: f64) -> f64 {
 /// Returns `None` for an empty input or when the mean resultant vanishes (e.g. two opposite angles),
 /// where no direction is defined.
 pub fn circular_mean_rad(angles_rad: &[f64]) -> Option<f64> {
-    let (s, c) = angles_rad
-        .iter()
-        .fold((0.0, 0.0), |(s, c), a| (s + a.sin(), c + a.cos()));
+    let (s, c) = angles_rad.iter().fold((0.0, 0.0), |(s, c), a| (s + a.sin(), c + a.cos()));
     resultant_direction(s, c)
 }
 
@@ -36,21 +30,13 @@ pub fn weighted_circular_mean_rad(
     angles_rad: impl IntoIterator<Item = f64>,
     weights: impl IntoIterator<Item = f64>,
 ) -> Option<f64> {
-    let (s, c) = angles_rad
-        .into_iter()
-        .zip(weights)
-        .fold((0.0, 0.0), |(s, c), (a, w)| {
-            (s + w * a.sin(), c + w * a.cos())
-        });
+    let (s, c) =
+        angles_rad.into_iter().zip(weights).fold((0.0, 0.0), |(s, c), (a, w)| (s + w * a.sin(), c + w * a.cos()));
     resultant_direction(s, c)
 }
 
 fn resultant_direction(sum_sin: f64, sum_cos: f64) -> Option<f64> {
-    if sum_sin.hypot(sum_cos) < 1e-12 {
-        None
-    } else {
-        Some(sum_sin.atan2(sum_cos))
-    }
+    if sum_sin.hypot(sum_cos) < 1e-12 { None } else { Some(sum_sin.atan2(sum_cos)) }
 }
 
 #[cfg(test)]

@@ -87,28 +87,13 @@ impl BeamModel {
     }
 
     /// The expected range of a sensor at `world_from_sensor`: the minimum over the cone's rays.
-    pub fn expected_range_m(
-        &self,
-        grid: &OccupancyGrid,
-        world_from_sensor: &Pose2,
-        mount: &SonarMount,
-    ) -> f64 {
+    pub fn expected_range_m(&self, grid: &OccupancyGrid, world_from_sensor: &Pose2, mount: &SonarMount) -> f64 {
         let spread = self.ray_spread_rad.unwrap_or(mount.opening_rad);
         let mut best = mount.max_range_m;
         for k in 0..self.rays {
-            let offset = if self.rays == 1 {
-                0.0
-            } else {
-                -0.5 * spread + spread * k as f64 / (self.rays - 1) as f64
-            };
+            let offset = if self.rays == 1 { 0.0 } else { -0.5 * spread + spread * k as f64 / (self.rays - 1) as f64 };
             let angle = world_from_sensor.yaw_rad + offset;
-            let r = cast_ray(
-                grid,
-                world_from_sensor.x_m,
-                world_from_sensor.y_m,
-                angle,
-                best,
-            );
+            let r = cast_ray(grid, world_from_sensor.x_m, world_from_sensor.y_m, angle, best);
             best = best.min(r);
         }
         best
@@ -147,14 +132,9 @@ impl BeamModel {
         mount: &SonarMount,
         reading: SonarReading,
     ) -> f64 {
-        let z = reading
-            .range_m()
-            .unwrap_or(mount.max_range_m)
-            .min(mount.max_range_m);
+        let z = reading.range_m().unwrap_or(mount.max_range_m).min(mount.max_range_m);
         let expected = self.expected_range_m(grid, world_from_sensor, mount);
-        self.likelihood(z, expected, mount.max_range_m)
-            .max(f64::MIN_POSITIVE)
-            .ln()
+        self.likelihood(z, expected, mount.max_range_m).max(f64::MIN_POSITIVE).ln()
     }
 }
 
@@ -219,40 +199,26 @@ mod tests {
         let m = model();
         let n = 40_000;
         let dz = 4.0 / n as f64;
-        let integral: f64 = (0..n)
-            .map(|i| m.likelihood((i as f64 + 0.5) * dz, 1.5, 4.0) * dz)
-            .sum();
+        let integral: f64 = (0..n).map(|i| m.likelihood((i as f64 + 0.5) * dz, 1.5, 4.0) * dz).sum();
         assert!((integral - 0.9).abs() < 1e-3, "{integral}");
     }
 
     #[test]
     fn expected_range_is_min_over_the_cone() {
         let pool = TilePool::new(16);
-        let mut g = OccupancyGrid::new(&GridConfig {
-            resolution_m: 0.1,
-            ..GridConfig::default()
-        });
+        let mut g = OccupancyGrid::new(&GridConfig { resolution_m: 0.1, ..GridConfig::default() });
         // A wall at x = 2.0 and a small post at 1.0 m, 10 degrees off axis (y = tan(10) * 1 = 0.176).
         for iy in -20..20 {
             g.set_log_odds(Cell::new(20, iy), 3.0, &pool);
         }
         g.set_log_odds(Cell::new(10, 1), 3.0, &pool);
-        let mount = SonarMount {
-            opening_rad: 30f64.to_radians(),
-            ..SonarMount::default()
-        };
+        let mount = SonarMount { opening_rad: 30f64.to_radians(), ..SonarMount::default() };
         let pose = Pose2::new(0.0, 0.0, 0.0);
         let wide = model();
-        assert!(
-            (wide.expected_range_m(&g, &pose, &mount) - 1.0 / 7.5f64.to_radians().cos()).abs()
-                < 1e-9
-        );
+        assert!((wide.expected_range_m(&g, &pose, &mount) - 1.0 / 7.5f64.to_radians().cos()).abs() < 1e-9);
         // The seed's narrow 3-ray cone misses the post and sees the wall.
-        let narrow = BeamModel::new(&BeamModelConfig {
-            rays: 3,
-            ray_spread_deg: Some(5.0),
-            ..BeamModelConfig::default()
-        });
+        let narrow =
+            BeamModel::new(&BeamModelConfig { rays: 3, ray_spread_deg: Some(5.0), ..BeamModelConfig::default() });
         assert!((narrow.expected_range_m(&g, &pose, &mount) - 2.0).abs() < 1e-2);
     }
 }

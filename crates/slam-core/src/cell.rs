@@ -30,14 +30,8 @@ impl CellGeometry {
     /// A geometry with square cells of `resolution_m` metres; panics on a non-positive resolution
     /// (configs are validated before they get here).
     pub fn new(resolution_m: f64) -> Self {
-        assert!(
-            resolution_m > 0.0 && resolution_m.is_finite(),
-            "resolution must be positive"
-        );
-        Self {
-            resolution_m,
-            inv_resolution: 1.0 / resolution_m,
-        }
+        assert!(resolution_m > 0.0 && resolution_m.is_finite(), "resolution must be positive");
+        Self { resolution_m, inv_resolution: 1.0 / resolution_m }
     }
 
     /// Side length of a cell in metres.
@@ -48,19 +42,13 @@ impl CellGeometry {
     /// The cell that contains the point (x, y) in metres.
     #[inline]
     pub fn cell_of(&self, x_m: f64, y_m: f64) -> Cell {
-        Cell::new(
-            (x_m * self.inv_resolution).floor() as i32,
-            (y_m * self.inv_resolution).floor() as i32,
-        )
+        Cell::new((x_m * self.inv_resolution).floor() as i32, (y_m * self.inv_resolution).floor() as i32)
     }
 
     /// The centre of a cell in metres.
     #[inline]
     pub fn center_of(&self, cell: Cell) -> (f64, f64) {
-        (
-            (cell.ix as f64 + 0.5) * self.resolution_m,
-            (cell.iy as f64 + 0.5) * self.resolution_m,
-        )
+        ((cell.ix as f64 + 0.5) * self.resolution_m, (cell.iy as f64 + 0.5) * self.resolution_m)
     }
 }
 

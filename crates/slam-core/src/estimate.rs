@@ -17,10 +17,7 @@ pub struct PoseEstimate {
 }
 
 /// The weighted estimate of poses with normalized weights. No allocation.
-pub fn estimate_pose<'a>(
-    poses: impl Iterator<Item = &'a Pose2> + Clone,
-    weights: &[f64],
-) -> PoseEstimate {
+pub fn estimate_pose<'a>(poses: impl Iterator<Item = &'a Pose2> + Clone, weights: &[f64]) -> PoseEstimate {
     let (mut x, mut y, mut s, mut c) = (0.0, 0.0, 0.0, 0.0);
     for (p, w) in poses.clone().zip(weights) {
         x += w * p.x_m;
@@ -31,11 +28,7 @@ pub fn estimate_pose<'a>(
     let mean = Pose2::new(x, y, s.atan2(c));
     let mut covariance = Matrix3::zeros();
     for (p, w) in poses.zip(weights) {
-        let d = Vector3::new(
-            p.x_m - mean.x_m,
-            p.y_m - mean.y_m,
-            angle_diff_rad(p.yaw_rad, mean.yaw_rad),
-        );
+        let d = Vector3::new(p.x_m - mean.x_m, p.y_m - mean.y_m, angle_diff_rad(p.yaw_rad, mean.yaw_rad));
         covariance += *w * d * d.transpose();
     }
     PoseEstimate { mean, covariance }

@@ -20,10 +20,7 @@ pub struct ImuFusionConfig {
 
 impl Default for ImuFusionConfig {
     fn default() -> Self {
-        Self {
-            enabled: true,
-            yaw_sigma_rad: 0.002,
-        }
+        Self { enabled: true, yaw_sigma_rad: 0.002 }
     }
 }
 
@@ -38,10 +35,7 @@ pub struct ImuFusion {
 impl ImuFusion {
     /// A fusion stage with no reading seen yet.
     pub fn new(config: &ImuFusionConfig) -> Self {
-        Self {
-            config: config.clone(),
-            last_absolute_yaw_rad: None,
-        }
+        Self { config: config.clone(), last_absolute_yaw_rad: None }
     }
 
     /// Remembers an absolute reading taken before the first move (sets the reference yaw).
@@ -94,9 +88,7 @@ mod tests {
     use super::*;
 
     fn abs(deg: f64) -> ImuReading {
-        ImuReading::AbsoluteYaw {
-            yaw_rad: deg.to_radians(),
-        }
+        ImuReading::AbsoluteYaw { yaw_rad: deg.to_radians() }
     }
 
     #[test]
@@ -111,20 +103,14 @@ mod tests {
     #[test]
     fn delta_readings_are_averaged() {
         let mut f = ImuFusion::new(&ImuFusionConfig::default());
-        let r = [
-            ImuReading::DeltaYaw { dyaw_rad: 0.1 },
-            ImuReading::DeltaYaw { dyaw_rad: 0.3 },
-        ];
+        let r = [ImuReading::DeltaYaw { dyaw_rad: 0.1 }, ImuReading::DeltaYaw { dyaw_rad: 0.3 }];
         let (d, s) = f.rotation(&r).unwrap();
         assert!((d - 0.2).abs() < 1e-3 && s == 0.002);
     }
 
     #[test]
     fn disabled_fusion_keeps_tracking_the_reference() {
-        let mut f = ImuFusion::new(&ImuFusionConfig {
-            enabled: false,
-            ..ImuFusionConfig::default()
-        });
+        let mut f = ImuFusion::new(&ImuFusionConfig { enabled: false, ..ImuFusionConfig::default() });
         assert_eq!(f.rotation(&[abs(10.0)]), None);
         assert_eq!(f.rotation(&[abs(20.0)]), None);
         assert!((f.last_absolute_yaw_rad.unwrap() - 20f64.to_radians()).abs() < 1e-12);

@@ -149,10 +149,7 @@ mod tests {
     use crate::occupancy_grid::GridConfig;
 
     fn setup() -> (OccupancyGrid, InverseSonarModel, SonarMount, TilePool) {
-        let grid = OccupancyGrid::new(&GridConfig {
-            resolution_m: 0.1,
-            ..GridConfig::default()
-        });
+        let grid = OccupancyGrid::new(&GridConfig { resolution_m: 0.1, ..GridConfig::default() });
         let model = InverseSonarModel::new(&InverseSonarConfig {
             occupied_log_odds: 1.0,
             free_log_odds: -0.5,
@@ -160,11 +157,7 @@ mod tests {
             free_cone_fraction: 0.5,
             no_echo_clear_m: 0.6,
         });
-        let mount = SonarMount {
-            opening_rad: 30f64.to_radians(),
-            max_range_m: 4.0,
-            ..SonarMount::default()
-        };
+        let mount = SonarMount { opening_rad: 30f64.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
         (grid, model, mount, TilePool::new(16))
     }
 
@@ -175,13 +168,7 @@ mod tests {
     fn axis_cells_free_then_occupied_then_untouched() {
         let (mut g, model, mount, pool) = setup();
         let pose = Pose2::new(0.0, 0.05, 0.0);
-        model.integrate(
-            &mut g,
-            &pose,
-            &mount,
-            SonarReading::Echo { range_m: 0.55 },
-            &pool,
-        );
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.55 }, &pool);
         for ix in 0..=4 {
             assert_eq!(g.log_odds(Cell::new(ix, 0)), -0.5, "cell {ix}");
         }
@@ -201,13 +188,7 @@ mod tests {
     fn off_axis_cells_follow_the_cone_and_free_fraction() {
         let (mut g, model, mount, pool) = setup();
         let pose = Pose2::new(0.0, 0.05, 0.0);
-        model.integrate(
-            &mut g,
-            &pose,
-            &mount,
-            SonarReading::Echo { range_m: 0.55 },
-            &pool,
-        );
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.55 }, &pool);
         assert_eq!(g.log_odds(Cell::new(5, 1)), 1.0);
         assert_eq!(g.log_odds(Cell::new(5, -1)), 1.0);
         assert_eq!(g.log_odds(Cell::new(3, 1)), 0.0);
@@ -235,13 +216,7 @@ mod tests {
         let (mut g, model, mount, pool) = setup();
         // Facing +y from (0.05, 0): the arc at 0.55 is cell (0, 5).
         let pose = Pose2::new(0.05, 0.0, std::f64::consts::FRAC_PI_2);
-        model.integrate(
-            &mut g,
-            &pose,
-            &mount,
-            SonarReading::Echo { range_m: 0.55 },
-            &pool,
-        );
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.55 }, &pool);
         assert_eq!(g.log_odds(Cell::new(0, 5)), 1.0);
         assert_eq!(g.log_odds(Cell::new(0, 2)), -0.5);
         assert_eq!(g.log_odds(Cell::new(5, 0)), 0.0);

@@ -49,13 +49,7 @@ pub struct LikelihoodFieldConfig {
 
 impl Default for LikelihoodFieldConfig {
     fn default() -> Self {
-        Self {
-            z_hit: 0.9,
-            z_rand: 0.1,
-            sigma_hit_m: 0.06,
-            search_radius_m: 0.3,
-            arc_points: 3,
-        }
+        Self { z_hit: 0.9, z_rand: 0.1, sigma_hit_m: 0.06, search_radius_m: 0.3, arc_points: 3 }
     }
 }
 
@@ -83,9 +77,7 @@ impl LikelihoodField {
         let r_cells = (config.search_radius_m / resolution_m).ceil() as i32;
         let mut offsets: Vec<(i32, i32)> = (-r_cells..=r_cells)
             .flat_map(|dy| (-r_cells..=r_cells).map(move |dx| (dx, dy)))
-            .filter(|&(dx, dy)| {
-                ((dx * dx + dy * dy) as f64).sqrt() * resolution_m <= config.search_radius_m + 1e-9
-            })
+            .filter(|&(dx, dy)| ((dx * dx + dy * dy) as f64).sqrt() * resolution_m <= config.search_radius_m + 1e-9)
             .collect();
         offsets.sort_by_key(|&(dx, dy)| (dx * dx + dy * dy, dy, dx));
         let mut model = Self {
@@ -103,19 +95,10 @@ impl LikelihoodField {
             .offsets
             .iter()
             .map(|&(dx, dy)| {
-                model
-                    .likelihood_at_distance(
-                        ((dx * dx + dy * dy) as f64).sqrt() * resolution_m,
-                        max_range_m,
-                    )
-                    .ln()
+                model.likelihood_at_distance(((dx * dx + dy * dy) as f64).sqrt() * resolution_m, max_range_m).ln()
             })
             .collect();
-        log_p.push(
-            model
-                .likelihood_at_distance(config.search_radius_m, max_range_m)
-                .ln(),
-        );
+        log_p.push(model.likelihood_at_distance(config.search_radius_m, max_range_m).ln());
         model.log_p = log_p;
         model
     }
@@ -129,9 +112,7 @@ impl LikelihoodField {
 
     /// Index into the offset table of the nearest occupied cell around `cell`, if any.
     fn nearest_occupied(&self, grid: &OccupancyGrid, cell: Cell) -> Option<usize> {
-        self.offsets
-            .iter()
-            .position(|&(dx, dy)| grid.is_occupied(Cell::new(cell.ix + dx, cell.iy + dy)))
+        self.offsets.iter().position(|&(dx, dy)| grid.is_occupied(Cell::new(cell.ix + dx, cell.iy + dy)))
     }
 
     /// Distance in metres from the centre of `cell` to the nearest occupied cell centre, capped at
@@ -161,9 +142,7 @@ impl LikelihoodField {
         let d = self
             .offsets
             .get(index)
-            .map_or(self.search_radius_m, |&(dx, dy)| {
-                ((dx * dx + dy * dy) as f64).sqrt() * self.resolution_m
-            });
+            .map_or(self.search_radius_m, |&(dx, dy)| ((dx * dx + dy * dy) as f64).sqrt() * self.resolution_m);
         self.likelihood_at_distance(d, max_range_m).ln()
     }
 
@@ -187,8 +166,7 @@ impl LikelihoodField {
                 mount.opening_rad * (k as f64 / (self.arc_points - 1) as f64 - 0.5)
             };
             let (s, c) = (world_from_sensor.yaw_rad + offset).sin_cos();
-            let cell =
-                geometry.cell_of(world_from_sensor.x_m + z * c, world_from_sensor.y_m + z * s);
+            let cell = geometry.cell_of(world_from_sensor.x_m + z * c, world_from_sensor.y_m + z * s);
             best = best.max(self.endpoint_log_likelihood(grid, cell, mount.max_range_m));
         }
         best
@@ -202,23 +180,10 @@ mod tests {
     use crate::tile::TilePool;
 
     fn setup() -> (OccupancyGrid, LikelihoodField, SonarMount, TilePool) {
-        let grid = OccupancyGrid::new(&GridConfig {
-            resolution_m: 0.1,
-            ..GridConfig::default()
-        });
-        let config = LikelihoodFieldConfig {
-            z_hit: 0.8,
-            z_rand: 0.2,
-            sigma_hit_m: 0.1,
-            search_radius_m: 0.5,
-            arc_points: 1,
-        };
-        (
-            grid,
-            LikelihoodField::new(&config, 0.1, 4.0),
-            SonarMount::default(),
-            TilePool::new(16),
-        )
+        let grid = OccupancyGrid::new(&GridConfig { resolution_m: 0.1, ..GridConfig::default() });
+        let config =
+            LikelihoodFieldConfig { z_hit: 0.8, z_rand: 0.2, sigma_hit_m: 0.1, search_radius_m: 0.5, arc_points: 1 };
+        (grid, LikelihoodField::new(&config, 0.1, 4.0), SonarMount::default(), TilePool::new(16))
     }
 
     /// A wall cell at (10, 0); free cells in front of it. The sensor at (0.05, 0.05) faces +x.
@@ -284,10 +249,7 @@ mod tests {
         let pose = Pose2::new(0.05, 0.05, std::f64::consts::FRAC_PI_2);
         let l = lf.log_likelihood(&g, &pose, &mount, SonarReading::Echo { range_m: 1.0 });
         assert!((l - 0.25f64.ln()).abs() < 1e-12);
-        assert_eq!(
-            lf.log_likelihood(&g, &pose, &mount, SonarReading::NoEcho),
-            0.0
-        );
+        assert_eq!(lf.log_likelihood(&g, &pose, &mount, SonarReading::NoEcho), 0.0);
     }
 
     #[test]

@@ -28,13 +28,10 @@ pub struct MapServerMap {
 
 /// Renders the written part of `grid` (or one cell of unknown for an empty grid).
 pub fn to_map_server(grid: &OccupancyGrid, image_file: &str) -> MapServerMap {
-    let (min, max) = grid
-        .written_bounds()
-        .unwrap_or((Cell::new(0, 0), Cell::new(0, 0)));
+    let (min, max) = grid.written_bounds().unwrap_or((Cell::new(0, 0), Cell::new(0, 0)));
     let width = (max.ix - min.ix + 1) as u32;
     let height = (max.iy - min.iy + 1) as u32;
-    let mut pgm =
-        format!("P5\n# crawler-slam occupancy grid\n{width} {height}\n255\n").into_bytes();
+    let mut pgm = format!("P5\n# crawler-slam occupancy grid\n{width} {height}\n255\n").into_bytes();
     pgm.reserve((width * height) as usize);
     for iy in (min.iy..=max.iy).rev() {
         for ix in min.ix..=max.ix {
@@ -51,13 +48,7 @@ pub fn to_map_server(grid: &OccupancyGrid, image_file: &str) -> MapServerMap {
         min.ix as f64 * res,
         min.iy as f64 * res
     );
-    MapServerMap {
-        width,
-        height,
-        min_cell: min,
-        pgm,
-        yaml,
-    }
+    MapServerMap { width, height, min_cell: min, pgm, yaml }
 }
 
 #[cfg(test)]
@@ -69,17 +60,11 @@ mod tests {
     #[test]
     fn pixels_rows_and_origin() {
         let pool = TilePool::new(4);
-        let mut g = OccupancyGrid::new(&GridConfig {
-            resolution_m: 0.1,
-            ..GridConfig::default()
-        });
+        let mut g = OccupancyGrid::new(&GridConfig { resolution_m: 0.1, ..GridConfig::default() });
         g.set_log_odds(Cell::new(-16, -16), 3.0, &pool); // lower-left of the tile: bottom row, first column
         g.set_log_odds(Cell::new(-1, -1), -1.0, &pool); // top-right of the tile
         let m = to_map_server(&g, "map.pgm");
-        assert_eq!(
-            (m.width, m.height, m.min_cell),
-            (16, 16, Cell::new(-16, -16))
-        );
+        assert_eq!((m.width, m.height, m.min_cell), (16, 16, Cell::new(-16, -16)));
         let header_len = m.pgm.len() - 256;
         let px = &m.pgm[header_len..];
         assert_eq!(px[15 * 16], PGM_OCCUPIED, "bottom row, first column");

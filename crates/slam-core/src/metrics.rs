@@ -24,20 +24,12 @@ pub struct TrajectoryErrors {
 
 /// Per-step position error in metres.
 pub fn position_errors_m(estimate: &[Pose2], truth: &[Pose2]) -> Vec<f64> {
-    estimate
-        .iter()
-        .zip(truth)
-        .map(|(e, t)| e.distance_m(t))
-        .collect()
+    estimate.iter().zip(truth).map(|(e, t)| e.distance_m(t)).collect()
 }
 
 /// Computes [`TrajectoryErrors`]; `with_heading` false omits the heading metric (position-only
 /// truth, like the seed's ceiling camera). Empty inputs give all zeros.
-pub fn trajectory_errors(
-    estimate: &[Pose2],
-    truth: &[Pose2],
-    with_heading: bool,
-) -> TrajectoryErrors {
+pub fn trajectory_errors(estimate: &[Pose2], truth: &[Pose2], with_heading: bool) -> TrajectoryErrors {
     let n = estimate.len().min(truth.len());
     if n == 0 {
         return TrajectoryErrors::default();
@@ -64,11 +56,7 @@ pub fn trajectory_errors(
 /// Relative pose error over `delta` steps (TUM benchmark): RMS of the translation (metres) and
 /// rotation (radians) of `(truth_i^-1 truth_{i+d})^-1 (est_i^-1 est_{i+d})`. `None` when the
 /// trajectory is shorter than `delta + 1`.
-pub fn relative_pose_error(
-    estimate: &[Pose2],
-    truth: &[Pose2],
-    delta: usize,
-) -> Option<(f64, f64)> {
+pub fn relative_pose_error(estimate: &[Pose2], truth: &[Pose2], delta: usize) -> Option<(f64, f64)> {
     let n = estimate.len().min(truth.len());
     if delta == 0 || n <= delta {
         return None;
@@ -106,26 +94,10 @@ pub fn map_score(
 ) -> MapScore {
     let hits = estimated.iter().filter(|&&(x, y)| truth_near(x, y)).count();
     let found = truth.iter().filter(|&&(x, y)| estimate_near(x, y)).count();
-    let precision = if estimated.is_empty() {
-        0.0
-    } else {
-        hits as f64 / estimated.len() as f64
-    };
-    let recall = if truth.is_empty() {
-        0.0
-    } else {
-        found as f64 / truth.len() as f64
-    };
-    let f1 = if precision + recall > 0.0 {
-        2.0 * precision * recall / (precision + recall)
-    } else {
-        0.0
-    };
-    MapScore {
-        precision,
-        recall,
-        f1,
-    }
+    let precision = if estimated.is_empty() { 0.0 } else { hits as f64 / estimated.len() as f64 };
+    let recall = if truth.is_empty() { 0.0 } else { found as f64 / truth.len() as f64 };
+    let f1 = if precision + recall > 0.0 { 2.0 * precision * recall / (precision + recall) } else { 0.0 };
+    MapScore { precision, recall, f1 }
 }
 
 #[cfg(test)]
@@ -143,25 +115,16 @@ mod tests {
         assert!((e.final_error_m - 0.4).abs() < 1e-12);
         assert!((e.cumulative_error_m - 0.7).abs() < 1e-12);
         assert!((e.heading_rmse_rad.unwrap() - 0.1).abs() < 1e-12);
-        assert_eq!(
-            trajectory_errors(&est, &truth, false).heading_rmse_rad,
-            None
-        );
+        assert_eq!(trajectory_errors(&est, &truth, false).heading_rmse_rad, None);
     }
 
     #[test]
     fn rpe_ignores_a_constant_offset_but_sees_drift() {
         let truth: Vec<Pose2> = (0..5).map(|i| Pose2::new(i as f64, 0.0, 0.0)).collect();
-        let shifted: Vec<Pose2> = truth
-            .iter()
-            .map(|p| Pose2::new(p.x_m + 2.0, p.y_m - 1.0, 0.0))
-            .collect();
+        let shifted: Vec<Pose2> = truth.iter().map(|p| Pose2::new(p.x_m + 2.0, p.y_m - 1.0, 0.0)).collect();
         let (t, r) = relative_pose_error(&shifted, &truth, 1).unwrap();
         assert!(t < 1e-12 && r < 1e-12);
-        let stretched: Vec<Pose2> = truth
-            .iter()
-            .map(|p| Pose2::new(p.x_m * 1.1, 0.0, 0.0))
-            .collect();
+        let stretched: Vec<Pose2> = truth.iter().map(|p| Pose2::new(p.x_m * 1.1, 0.0, 0.0)).collect();
         let (t, _) = relative_pose_error(&stretched, &truth, 1).unwrap();
         assert!((t - 0.1).abs() < 1e-12);
         assert_eq!(relative_pose_error(&stretched, &truth, 5), None);
@@ -171,15 +134,8 @@ mod tests {
     fn map_score_by_hand() {
         let est = [(0.0, 0.0), (1.0, 0.0), (5.0, 5.0)];
         let truth = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (3.0, 0.0)];
-        let near = |set: &[(f64, f64)], x: f64, y: f64| {
-            set.iter().any(|&(a, b)| (a - x).hypot(b - y) < 0.5)
-        };
-        let s = map_score(
-            &est,
-            &truth,
-            |x, y| near(&truth, x, y),
-            |x, y| near(&est, x, y),
-        );
+        let near = |set: &[(f64, f64)], x: f64, y: f64| set.iter().any(|&(a, b)| (a - x).hypot(b - y) < 0.5);
+        let s = map_score(&est, &truth, |x, y| near(&truth, x, y), |x, y| near(&est, x, y));
         assert!((s.precision - 2.0 / 3.0).abs() < 1e-12);
         assert!((s.recall - 0.5).abs() < 1e-12);
         assert!((s.f1 - 2.0 * (2.0 / 3.0) * 0.5 / (2.0 / 3.0 + 0.5)).abs() < 1e-12);

@@ -20,11 +20,7 @@ pub struct MotionCommand {
 impl MotionCommand {
     /// A command from its three components.
     pub fn new(dx_m: f64, dy_m: f64, dyaw_rad: f64) -> Self {
-        Self {
-            dx_m,
-            dy_m,
-            dyaw_rad,
-        }
+        Self { dx_m, dy_m, dyaw_rad }
     }
 
     /// The length of the translation in metres.

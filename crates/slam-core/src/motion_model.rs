@@ -46,9 +46,7 @@ pub struct MotionModel {
 impl MotionModel {
     /// The model for a noise configuration.
     pub fn new(config: &MotionNoiseConfig) -> Self {
-        Self {
-            config: config.clone(),
-        }
+        Self { config: config.clone() }
     }
 
     /// Draws `x_{k+1}` given `x_k` and the command. When `rotation` is given (IMU fusion) it is
@@ -65,9 +63,7 @@ impl MotionModel {
         let sigma_t = c.translation_sigma_per_m * t + c.translation_sigma_floor_m;
         let (dyaw, sigma_yaw) = rotation.unwrap_or((
             command.dyaw_rad,
-            c.yaw_sigma_per_rad * command.dyaw_rad.abs()
-                + c.yaw_sigma_per_m * t
-                + c.yaw_sigma_floor_rad,
+            c.yaw_sigma_per_rad * command.dyaw_rad.abs() + c.yaw_sigma_per_m * t + c.yaw_sigma_floor_rad,
         ));
         let n = |rng: &mut R| -> f64 { StandardNormal.sample(rng) };
         let noisy = MotionCommand::new(
@@ -90,9 +86,7 @@ mod tests {
         let cmd = MotionCommand::new(1.0, 0.0, 0.0);
         let mut rng = stream_rng(7, 0, 0);
         let n = 20_000;
-        let xs: Vec<Pose2> = (0..n)
-            .map(|_| model.sample(&Pose2::default(), &cmd, None, &mut rng))
-            .collect();
+        let xs: Vec<Pose2> = (0..n).map(|_| model.sample(&Pose2::default(), &cmd, None, &mut rng)).collect();
         let mean_x = xs.iter().map(|p| p.x_m).sum::<f64>() / n as f64;
         let var_y = xs.iter().map(|p| p.y_m * p.y_m).sum::<f64>() / n as f64;
         assert!((mean_x - 1.0).abs() < 0.005, "{mean_x}");

@@ -116,8 +116,7 @@ impl OccupancyGrid {
         if tx < 0 || ty < 0 || tx >= self.tiles_w || ty >= self.tiles_h {
             return None;
         }
-        let local =
-            ((cell.iy & (TILE_SIDE - 1)) * TILE_SIDE + (cell.ix & (TILE_SIDE - 1))) as usize;
+        let local = ((cell.iy & (TILE_SIDE - 1)) * TILE_SIDE + (cell.ix & (TILE_SIDE - 1))) as usize;
         Some(((ty * self.tiles_w + tx) as usize, local))
     }
 
@@ -262,14 +261,9 @@ impl OccupancyGrid {
         if lo.0 == i32::MAX {
             return None;
         }
-        let min = Cell::new(
-            (lo.0 + self.tile_x0) << TILE_SHIFT,
-            (lo.1 + self.tile_y0) << TILE_SHIFT,
-        );
-        let max = Cell::new(
-            ((hi.0 + self.tile_x0 + 1) << TILE_SHIFT) - 1,
-            ((hi.1 + self.tile_y0 + 1) << TILE_SHIFT) - 1,
-        );
+        let min = Cell::new((lo.0 + self.tile_x0) << TILE_SHIFT, (lo.1 + self.tile_y0) << TILE_SHIFT);
+        let max =
+            Cell::new(((hi.0 + self.tile_x0 + 1) << TILE_SHIFT) - 1, ((hi.1 + self.tile_y0 + 1) << TILE_SHIFT) - 1);
         Some((min, max))
     }
 
@@ -281,9 +275,7 @@ impl OccupancyGrid {
     /// True when both grids hold the very same tile (not a copy) for this cell.
     pub fn shares_tile_with(&self, other: &OccupancyGrid, cell: Cell) -> bool {
         let a = self.slot_of(cell).and_then(|(s, _)| self.tiles[s].as_ref());
-        let b = other
-            .slot_of(cell)
-            .and_then(|(s, _)| other.tiles[s].as_ref());
+        let b = other.slot_of(cell).and_then(|(s, _)| other.tiles[s].as_ref());
         matches!((a, b), (Some(a), Some(b)) if Arc::ptr_eq(a, b))
     }
 

@@ -75,43 +75,15 @@ pub enum ConfigError {
 impl FilterConfig {
     /// Checks every parameter's range.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        fn check(
-            ok: bool,
-            name: &'static str,
-            value: impl ToString,
-            reason: &'static str,
-        ) -> Result<(), ConfigError> {
-            if ok {
-                Ok(())
-            } else {
-                Err(ConfigError::Invalid {
-                    name,
-                    value: value.to_string(),
-                    reason,
-                })
-            }
+        fn check(ok: bool, name: &'static str, value: impl ToString, reason: &'static str) -> Result<(), ConfigError> {
+            if ok { Ok(()) } else { Err(ConfigError::Invalid { name, value: value.to_string(), reason }) }
         }
         let pos = |x: f64| x > 0.0 && x.is_finite();
         let nonneg = |x: f64| x >= 0.0 && x.is_finite();
-        check(
-            self.particles >= 1,
-            "particles",
-            self.particles,
-            "must be at least 1",
-        )?;
-        check(
-            self.particles <= 1_000_000,
-            "particles",
-            self.particles,
-            "must be at most 1000000",
-        )?;
+        check(self.particles >= 1, "particles", self.particles, "must be at least 1")?;
+        check(self.particles <= 1_000_000, "particles", self.particles, "must be at most 1000000")?;
         let g = &self.grid;
-        check(
-            pos(g.resolution_m),
-            "grid.resolution_m",
-            g.resolution_m,
-            "must be positive",
-        )?;
+        check(pos(g.resolution_m), "grid.resolution_m", g.resolution_m, "must be positive")?;
         check(
             0.0 < g.free_probability && g.free_probability <= 0.5,
             "grid.free_probability",
@@ -124,25 +96,12 @@ impl FilterConfig {
             g.occupied_probability,
             "must be in [0.5, 1)",
         )?;
-        check(
-            g.min_log_odds < 0.0,
-            "grid.min_log_odds",
-            g.min_log_odds,
-            "must be negative",
-        )?;
-        check(
-            g.max_log_odds > 0.0,
-            "grid.max_log_odds",
-            g.max_log_odds,
-            "must be positive",
-        )?;
+        check(g.min_log_odds < 0.0, "grid.min_log_odds", g.min_log_odds, "must be negative")?;
+        check(g.max_log_odds > 0.0, "grid.max_log_odds", g.max_log_odds, "must be positive")?;
         let b = &self.beam;
-        for (n, v) in [
-            ("beam.z_hit", b.z_hit),
-            ("beam.z_short", b.z_short),
-            ("beam.z_max", b.z_max),
-            ("beam.z_rand", b.z_rand),
-        ] {
+        for (n, v) in
+            [("beam.z_hit", b.z_hit), ("beam.z_short", b.z_short), ("beam.z_max", b.z_max), ("beam.z_rand", b.z_rand)]
+        {
             check(nonneg(v), n, v, "must be non-negative")?;
         }
         check(
@@ -151,124 +110,46 @@ impl FilterConfig {
             b.z_hit,
             "mixture weights must not all be zero",
         )?;
-        check(
-            b.z_rand > 0.0 || b.z_hit > 0.0,
-            "beam.z_rand",
-            b.z_rand,
-            "z_hit or z_rand must be positive",
-        )?;
-        check(
-            pos(b.sigma_hit_m),
-            "beam.sigma_hit_m",
-            b.sigma_hit_m,
-            "must be positive",
-        )?;
-        check(
-            pos(b.lambda_short_per_m),
-            "beam.lambda_short_per_m",
-            b.lambda_short_per_m,
-            "must be positive",
-        )?;
-        check(
-            b.rays >= 1 && b.rays <= 64,
-            "beam.rays",
-            b.rays,
-            "must be 1..=64",
-        )?;
+        check(b.z_rand > 0.0 || b.z_hit > 0.0, "beam.z_rand", b.z_rand, "z_hit or z_rand must be positive")?;
+        check(pos(b.sigma_hit_m), "beam.sigma_hit_m", b.sigma_hit_m, "must be positive")?;
+        check(pos(b.lambda_short_per_m), "beam.lambda_short_per_m", b.lambda_short_per_m, "must be positive")?;
+        check(b.rays >= 1 && b.rays <= 64, "beam.rays", b.rays, "must be 1..=64")?;
         let l = &self.likelihood_field;
-        check(
-            nonneg(l.z_hit) && nonneg(l.z_rand),
-            "likelihood_field.z_hit",
-            l.z_hit,
-            "weights must be non-negative",
-        )?;
-        check(
-            l.z_rand > 0.0,
-            "likelihood_field.z_rand",
-            l.z_rand,
-            "must be positive (else log-likelihoods are -inf)",
-        )?;
-        check(
-            pos(l.sigma_hit_m),
-            "likelihood_field.sigma_hit_m",
-            l.sigma_hit_m,
-            "must be positive",
-        )?;
-        check(
-            pos(l.search_radius_m),
-            "likelihood_field.search_radius_m",
-            l.search_radius_m,
-            "must be positive",
-        )?;
+        check(nonneg(l.z_hit) && nonneg(l.z_rand), "likelihood_field.z_hit", l.z_hit, "weights must be non-negative")?;
+        check(l.z_rand > 0.0, "likelihood_field.z_rand", l.z_rand, "must be positive (else log-likelihoods are -inf)")?;
+        check(pos(l.sigma_hit_m), "likelihood_field.sigma_hit_m", l.sigma_hit_m, "must be positive")?;
+        check(pos(l.search_radius_m), "likelihood_field.search_radius_m", l.search_radius_m, "must be positive")?;
         check(
             l.search_radius_m / g.resolution_m <= 64.0,
             "likelihood_field.search_radius_m",
             l.search_radius_m,
             "must be at most 64 cells",
         )?;
-        check(
-            l.arc_points >= 1 && l.arc_points <= 16,
-            "likelihood_field.arc_points",
-            l.arc_points,
-            "must be 1..=16",
-        )?;
+        check(l.arc_points >= 1 && l.arc_points <= 16, "likelihood_field.arc_points", l.arc_points, "must be 1..=16")?;
         let s = &self.inverse_sonar;
-        check(
-            s.occupied_log_odds > 0.0,
-            "inverse_sonar.occupied_log_odds",
-            s.occupied_log_odds,
-            "must be positive",
-        )?;
-        check(
-            s.free_log_odds < 0.0,
-            "inverse_sonar.free_log_odds",
-            s.free_log_odds,
-            "must be negative",
-        )?;
-        check(
-            pos(s.obstacle_depth_m),
-            "inverse_sonar.obstacle_depth_m",
-            s.obstacle_depth_m,
-            "must be positive",
-        )?;
+        check(s.occupied_log_odds > 0.0, "inverse_sonar.occupied_log_odds", s.occupied_log_odds, "must be positive")?;
+        check(s.free_log_odds < 0.0, "inverse_sonar.free_log_odds", s.free_log_odds, "must be negative")?;
+        check(pos(s.obstacle_depth_m), "inverse_sonar.obstacle_depth_m", s.obstacle_depth_m, "must be positive")?;
         check(
             (0.0..=1.0).contains(&s.free_cone_fraction),
             "inverse_sonar.free_cone_fraction",
             s.free_cone_fraction,
             "must be in [0, 1]",
         )?;
-        check(
-            nonneg(s.no_echo_clear_m),
-            "inverse_sonar.no_echo_clear_m",
-            s.no_echo_clear_m,
-            "must be non-negative",
-        )?;
+        check(nonneg(s.no_echo_clear_m), "inverse_sonar.no_echo_clear_m", s.no_echo_clear_m, "must be non-negative")?;
         let m = &self.motion;
         for (n, v) in [
             ("motion.translation_sigma_per_m", m.translation_sigma_per_m),
-            (
-                "motion.translation_sigma_floor_m",
-                m.translation_sigma_floor_m,
-            ),
+            ("motion.translation_sigma_floor_m", m.translation_sigma_floor_m),
             ("motion.yaw_sigma_per_rad", m.yaw_sigma_per_rad),
             ("motion.yaw_sigma_per_m", m.yaw_sigma_per_m),
             ("motion.yaw_sigma_floor_rad", m.yaw_sigma_floor_rad),
         ] {
             check(nonneg(v), n, v, "must be non-negative")?;
         }
-        check(
-            nonneg(self.imu.yaw_sigma_rad),
-            "imu.yaw_sigma_rad",
-            self.imu.yaw_sigma_rad,
-            "must be non-negative",
-        )?;
+        check(nonneg(self.imu.yaw_sigma_rad), "imu.yaw_sigma_rad", self.imu.yaw_sigma_rad, "must be non-negative")?;
         let r = self.resampling.neff_threshold_fraction;
-        check(
-            (0.0..=1.0).contains(&r),
-            "resampling.neff_threshold_fraction",
-            r,
-            "must be in [0, 1]",
-        )?;
+        check((0.0..=1.0).contains(&r), "resampling.neff_threshold_fraction", r, "must be in [0, 1]")?;
         Ok(())
     }
 }
@@ -320,20 +201,10 @@ pub struct ParticleFilter {
 impl ParticleFilter {
     /// A filter with all particles at `start` (the true start pose, by convention: the map frame is
     /// where the robot starts), empty maps, and equal weights.
-    pub fn new(
-        config: FilterConfig,
-        geometry: CrawlerGeometry,
-        start: Pose2,
-        seed: u64,
-    ) -> Result<Self, ConfigError> {
+    pub fn new(config: FilterConfig, geometry: CrawlerGeometry, start: Pose2, seed: u64) -> Result<Self, ConfigError> {
         config.validate()?;
         let n = config.particles;
-        let max_range_m = geometry
-            .sonars
-            .iter()
-            .map(|s| s.max_range_m)
-            .fold(0.0, f64::max)
-            .max(1e-3);
+        let max_range_m = geometry.sonars.iter().map(|s| s.max_range_m).fold(0.0, f64::max).max(1e-3);
         let sensor_model = match config.model {
             SensorModelKind::LikelihoodField => SensorModel::LikelihoodField(LikelihoodField::new(
                 &config.likelihood_field,
@@ -342,11 +213,7 @@ impl ParticleFilter {
             )),
             SensorModelKind::Beam => SensorModel::Beam(BeamModel::new(&config.beam)),
         };
-        let particle = Particle {
-            pose: start,
-            log_weight: -(n as f64).ln(),
-            map: OccupancyGrid::new(&config.grid),
-        };
+        let particle = Particle { pose: start, log_weight: -(n as f64).ln(), map: OccupancyGrid::new(&config.grid) };
         Ok(Self {
             motion: MotionModel::new(&config.motion),
             imu: ImuFusion::new(&config.imu),
@@ -369,30 +236,16 @@ impl ParticleFilter {
 
     /// One filter step (report 2.5): predict with the motion model (rotation from the IMU when fused),
     /// weight with the sensor model, resample when N_eff is low, then update every particle's map.
-    pub fn step(
-        &mut self,
-        motion: &MotionCommand,
-        imu: &[ImuReading],
-        sonar: &[SonarReading],
-    ) -> StepSummary {
+    pub fn step(&mut self, motion: &MotionCommand, imu: &[ImuReading], sonar: &[SonarReading]) -> StepSummary {
         self.step += 1;
         let rotation = self.imu.rotation(imu);
         self.predict(motion, rotation);
         self.weight(sonar);
         let (estimate, n_eff, best) = self.summarize();
         let resampled = self.resample_if_needed(n_eff);
-        let best_index = if resampled {
-            self.indices.iter().position(|&i| i == best).unwrap_or(0)
-        } else {
-            best
-        };
+        let best_index = if resampled { self.indices.iter().position(|&i| i == best).unwrap_or(0) } else { best };
         self.update_maps(sonar);
-        let summary = StepSummary {
-            estimate,
-            n_eff,
-            resampled,
-            best_index,
-        };
+        let summary = StepSummary { estimate, n_eff, resampled, best_index };
         self.last = Some(summary);
         summary
     }
@@ -406,13 +259,10 @@ impl ParticleFilter {
 
     fn predict(&mut self, motion: &MotionCommand, rotation: Option<(f64, f64)>) {
         let (model, seed, step) = (&self.motion, self.seed, self.step);
-        self.particles
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(i, p)| {
-                let mut rng = stream_rng(seed, i as u64, step);
-                p.pose = model.sample(&p.pose, motion, rotation, &mut rng);
-            });
+        self.particles.par_iter_mut().enumerate().for_each(|(i, p)| {
+            let mut rng = stream_rng(seed, i as u64, step);
+            p.pose = model.sample(&p.pose, motion, rotation, &mut rng);
+        });
     }
 
     fn weight(&mut self, sonar: &[SonarReading]) {
@@ -421,16 +271,8 @@ impl ParticleFilter {
             p.log_weight += model.scan_log_likelihood(&p.map, &p.pose, mounts, sonar);
         });
         // Normalize with log-sum-exp, serially and in index order (deterministic).
-        let max = self
-            .particles
-            .iter()
-            .map(|p| p.log_weight)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let sum: f64 = self
-            .particles
-            .iter()
-            .map(|p| (p.log_weight - max).exp())
-            .sum();
+        let max = self.particles.iter().map(|p| p.log_weight).fold(f64::NEG_INFINITY, f64::max);
+        let sum: f64 = self.particles.iter().map(|p| (p.log_weight - max).exp()).sum();
         let log_norm = max + sum.ln();
         for (p, w) in self.particles.iter_mut().zip(&mut self.weights) {
             p.log_weight -= log_norm;
@@ -444,10 +286,7 @@ impl ParticleFilter {
             .weights
             .iter()
             .enumerate()
-            .fold(
-                (0, f64::NEG_INFINITY),
-                |acc, (i, &w)| if w > acc.1 { (i, w) } else { acc },
-            )
+            .fold((0, f64::NEG_INFINITY), |acc, (i, &w)| if w > acc.1 { (i, w) } else { acc })
             .0;
         (estimate, effective_sample_size(&self.weights), best)
     }
@@ -458,22 +297,13 @@ impl ParticleFilter {
             return false;
         }
         let mut rng = stream_rng(self.seed, RESAMPLING_STREAM, self.step);
-        resample(
-            self.config.resampling.scheme,
-            &self.weights,
-            &mut self.cumulative,
-            &mut self.indices,
-            &mut rng,
-        );
+        resample(self.config.resampling.scheme, &self.weights, &mut self.cumulative, &mut self.indices, &mut rng);
         let (old, pool, log_w) = (&self.particles, &self.pool, -(n as f64).ln());
-        self.spare
-            .par_iter_mut()
-            .zip(self.indices.par_iter())
-            .for_each(|(dst, &src)| {
-                dst.pose = old[src].pose;
-                dst.log_weight = log_w;
-                dst.map.assign_from(&old[src].map, pool);
-            });
+        self.spare.par_iter_mut().zip(self.indices.par_iter()).for_each(|(dst, &src)| {
+            dst.pose = old[src].pose;
+            dst.log_weight = log_w;
+            dst.map.assign_from(&old[src].map, pool);
+        });
         std::mem::swap(&mut self.particles, &mut self.spare);
         // The old generation's maps let go of their tiles, so that the survivors' tiles are unique
         // again wherever no sibling shares them.
@@ -537,11 +367,7 @@ impl ParticleFilter {
     /// it the pool fills by itself from the tiles that resampling frees, reaching its high-water mark
     /// after a while.
     pub fn reserve_tiles(&mut self, spare_tiles: usize) {
-        while self.pool.len() < spare_tiles
-            && self
-                .pool
-                .try_add(std::sync::Arc::new(crate::tile::Tile::unknown()))
-        {}
+        while self.pool.len() < spare_tiles && self.pool.try_add(std::sync::Arc::new(crate::tile::Tile::unknown())) {}
     }
 
     /// Spare tiles in the recycling pool right now.
@@ -552,11 +378,7 @@ impl ParticleFilter {
     /// Distinct tiles held by all particles, and the tiles they would hold without sharing: how
     /// much copy-on-write saves.
     pub fn tile_sharing(&self) -> (usize, usize) {
-        let mut ptrs: Vec<*const crate::tile::Tile> = self
-            .particles
-            .iter()
-            .flat_map(|p| p.map.tile_ptrs())
-            .collect();
+        let mut ptrs: Vec<*const crate::tile::Tile> = self.particles.iter().flat_map(|p| p.map.tile_ptrs()).collect();
         let total = ptrs.len();
         ptrs.sort_unstable();
         ptrs.dedup();

@@ -21,11 +21,7 @@ pub struct Pose2 {
 impl Pose2 {
     /// A pose from x, y in metres and yaw in radians (wrapped).
     pub fn new(x_m: f64, y_m: f64, yaw_rad: f64) -> Self {
-        Self {
-            x_m,
-            y_m,
-            yaw_rad: wrap_angle_rad(yaw_rad),
-        }
+        Self { x_m, y_m, yaw_rad: wrap_angle_rad(yaw_rad) }
     }
 
     /// Maps a point given in this pose's frame into the parent frame.
@@ -43,11 +39,7 @@ impl Pose2 {
     /// The inverse transform.
     pub fn inverse(&self) -> Pose2 {
         let (s, c) = self.yaw_rad.sin_cos();
-        Pose2::new(
-            -(c * self.x_m + s * self.y_m),
-            s * self.x_m - c * self.y_m,
-            -self.yaw_rad,
-        )
+        Pose2::new(-(c * self.x_m + s * self.y_m), s * self.x_m - c * self.y_m, -self.yaw_rad)
     }
 
     /// Euclidean distance between the positions of two poses, in metres.

@@ -28,13 +28,7 @@ impl OccupancyLookup for OccupancyGrid {
 /// The distance in metres from (x, y) along `angle_rad` to where the ray enters the first blocking
 /// cell, or `max_range_m` when there is none within range. A start inside a blocking cell gives 0.
 #[inline]
-pub fn cast_ray<G: OccupancyLookup + ?Sized>(
-    grid: &G,
-    x_m: f64,
-    y_m: f64,
-    angle_rad: f64,
-    max_range_m: f64,
-) -> f64 {
+pub fn cast_ray<G: OccupancyLookup + ?Sized>(grid: &G, x_m: f64, y_m: f64, angle_rad: f64, max_range_m: f64) -> f64 {
     let geometry = grid.cell_geometry();
     let res = geometry.resolution_m();
     let mut cell = geometry.cell_of(x_m, y_m);
@@ -50,18 +44,12 @@ pub fn cast_ray<G: OccupancyLookup + ?Sized>(
     let (mut t_max_x, t_delta_x) = if dir_x.abs() < 1e-12 {
         (f64::INFINITY, f64::INFINITY)
     } else {
-        (
-            (next_boundary(cell.ix, step_x) - x_m) / dir_x,
-            res / dir_x.abs(),
-        )
+        ((next_boundary(cell.ix, step_x) - x_m) / dir_x, res / dir_x.abs())
     };
     let (mut t_max_y, t_delta_y) = if dir_y.abs() < 1e-12 {
         (f64::INFINITY, f64::INFINITY)
     } else {
-        (
-            (next_boundary(cell.iy, step_y) - y_m) / dir_y,
-            res / dir_y.abs(),
-        )
+        ((next_boundary(cell.iy, step_y) - y_m) / dir_y, res / dir_y.abs())
     };
     loop {
         let t = if t_max_x < t_max_y {
@@ -102,10 +90,7 @@ mod tests {
     }
 
     fn wall_at_x(ix: i32) -> SetGrid {
-        SetGrid(
-            CellGeometry::new(0.1),
-            (-50..50).map(|iy| Cell::new(ix, iy)).collect(),
-        )
+        SetGrid(CellGeometry::new(0.1), (-50..50).map(|iy| Cell::new(ix, iy)).collect())
     }
 
     #[test]

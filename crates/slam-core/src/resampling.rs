@@ -27,10 +27,7 @@ pub struct ResamplingConfig {
 
 impl Default for ResamplingConfig {
     fn default() -> Self {
-        Self {
-            scheme: ResamplingScheme::LowVariance,
-            neff_threshold_fraction: 0.5,
-        }
+        Self { scheme: ResamplingScheme::LowVariance, neff_threshold_fraction: 0.5 }
     }
 }
 
@@ -112,13 +109,7 @@ mod tests {
         let weights = [0.5, 0.25, 0.125, 0.0625, 0.0625, 0.0];
         let (mut cum, mut idx) = (Vec::new(), Vec::new());
         for seed in 0..50 {
-            resample(
-                ResamplingScheme::LowVariance,
-                &weights,
-                &mut cum,
-                &mut idx,
-                &mut stream_rng(seed, 0, 0),
-            );
+            resample(ResamplingScheme::LowVariance, &weights, &mut cum, &mut idx, &mut stream_rng(seed, 0, 0));
             let c = counts(&idx, 6);
             assert_eq!(c.iter().sum::<usize>(), 6);
             for (w, k) in weights.iter().zip(&c) {
@@ -135,13 +126,7 @@ mod tests {
         let (mut cum, mut idx) = (Vec::new(), Vec::new());
         let mut totals = [0usize; 4];
         for seed in 0..500 {
-            resample(
-                ResamplingScheme::Multinomial,
-                &weights,
-                &mut cum,
-                &mut idx,
-                &mut stream_rng(seed, 1, 0),
-            );
+            resample(ResamplingScheme::Multinomial, &weights, &mut cum, &mut idx, &mut stream_rng(seed, 1, 0));
             for (t, c) in totals.iter_mut().zip(counts(&idx, 4)) {
                 *t += c;
             }

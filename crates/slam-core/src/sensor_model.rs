@@ -52,12 +52,8 @@ impl SensorModel {
             .map(|(mount, &reading)| {
                 let world_from_sensor = world_from_robot.compose(&mount.robot_from_sensor);
                 match self {
-                    SensorModel::LikelihoodField(m) => {
-                        m.log_likelihood(grid, &world_from_sensor, mount, reading)
-                    }
-                    SensorModel::Beam(m) => {
-                        m.log_likelihood(grid, &world_from_sensor, mount, reading)
-                    }
+                    SensorModel::LikelihoodField(m) => m.log_likelihood(grid, &world_from_sensor, mount, reading),
+                    SensorModel::Beam(m) => m.log_likelihood(grid, &world_from_sensor, mount, reading),
                 }
             })
             .sum()

@@ -21,9 +21,7 @@ pub struct Tile {
 impl Tile {
     /// A tile of unknown cells.
     pub fn unknown() -> Self {
-        Self {
-            log_odds: [0.0; TILE_CELLS],
-        }
+        Self { log_odds: [0.0; TILE_CELLS] }
     }
 }
 
@@ -40,9 +38,7 @@ pub struct TilePool {
 impl TilePool {
     /// A pool that keeps at most `capacity` spare tiles.
     pub fn new(capacity: usize) -> Self {
-        Self {
-            spare: ArrayQueue::new(capacity.max(1)),
-        }
+        Self { spare: ArrayQueue::new(capacity.max(1)) }
     }
 
     /// Number of spare tiles held now.

@@ -4,10 +4,7 @@
 mod common;
 
 use slam_core::metrics::trajectory_errors;
-use slam_core::{
-    CrawlerGeometry, FilterConfig, ImuReading, MotionCommand, ParticleFilter, Pose2,
-    SensorModelKind,
-};
+use slam_core::{CrawlerGeometry, FilterConfig, ImuReading, MotionCommand, ParticleFilter, Pose2, SensorModelKind};
 
 struct Run {
     truth: Vec<Pose2>,
@@ -18,18 +15,11 @@ struct Run {
 /// The robot veers: each forward step of 4 cm turns it 0.3 degrees to the left (7.5 deg/m) and pushes it 2 mm sideways
 /// more than commanded. The IMU is off, so only the sonars can correct this.
 fn run(model: SensorModelKind, particles: usize, threads: usize, seed: u64) -> Run {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let room = common::Room::new(2.0, 1.5);
         let geometry = CrawlerGeometry::default();
-        let mut config = FilterConfig {
-            particles,
-            model,
-            ..FilterConfig::default()
-        };
+        let mut config = FilterConfig { particles, model, ..FilterConfig::default() };
         config.imu.enabled = false;
         let start = Pose2::new(-0.5, -0.5, 0.0);
         let mut filter = ParticleFilter::new(config, geometry.clone(), start, seed).unwrap();
@@ -37,18 +27,10 @@ fn run(model: SensorModelKind, particles: usize, threads: usize, seed: u64) -> R
         let mut sonar = Vec::new();
         common::read(&room, &truth, &geometry, &mut sonar);
         filter.integrate_first_scan(&[], &sonar);
-        let mut out = Run {
-            truth: vec![],
-            dead_reckoning: vec![],
-            estimate: vec![],
-        };
+        let mut out = Run { truth: vec![], dead_reckoning: vec![], estimate: vec![] };
         for step in 0..160 {
             let cmd = common::command(step);
-            let actual = if cmd.dx_m > 0.0 {
-                MotionCommand::new(cmd.dx_m, 0.002, 0.3f64.to_radians())
-            } else {
-                cmd
-            };
+            let actual = if cmd.dx_m > 0.0 { MotionCommand::new(cmd.dx_m, 0.002, 0.3f64.to_radians()) } else { cmd };
             truth = actual.apply(&truth);
             dr = cmd.apply(&dr);
             common::read(&room, &truth, &geometry, &mut sonar);
@@ -66,10 +48,7 @@ fn likelihood_field_beats_dead_reckoning_under_drift() {
     let r = run(SensorModelKind::LikelihoodField, 200, 2, 1);
     let dr = trajectory_errors(&r.dead_reckoning, &r.truth, true);
     let est = trajectory_errors(&r.estimate, &r.truth, true);
-    eprintln!(
-        "ATE filter {:.3} m, dead reckoning {:.3} m",
-        est.ate_rmse_m, dr.ate_rmse_m
-    );
+    eprintln!("ATE filter {:.3} m, dead reckoning {:.3} m", est.ate_rmse_m, dr.ate_rmse_m);
     assert!(
         est.ate_rmse_m < 0.5 * dr.ate_rmse_m,
         "filter ATE {:.3} m vs dead reckoning {:.3} m",
@@ -83,10 +62,7 @@ fn beam_model_beats_dead_reckoning_under_drift() {
     let r = run(SensorModelKind::Beam, 200, 2, 1);
     let dr = trajectory_errors(&r.dead_reckoning, &r.truth, true);
     let est = trajectory_errors(&r.estimate, &r.truth, true);
-    eprintln!(
-        "ATE filter {:.3} m, dead reckoning {:.3} m",
-        est.ate_rmse_m, dr.ate_rmse_m
-    );
+    eprintln!("ATE filter {:.3} m, dead reckoning {:.3} m", est.ate_rmse_m, dr.ate_rmse_m);
     assert!(
         est.ate_rmse_m < 0.7 * dr.ate_rmse_m,
         "filter ATE {:.3} m vs dead reckoning {:.3} m",

@@ -10,9 +10,7 @@
 
 mod common;
 
-use slam_core::{
-    CrawlerGeometry, FilterConfig, ImuReading, ParticleFilter, Pose2, SensorModelKind,
-};
+use slam_core::{CrawlerGeometry, FilterConfig, ImuReading, ParticleFilter, Pose2, SensorModelKind};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -42,11 +40,7 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 fn allocations_in_steady_state(model: SensorModelKind) -> (usize, usize) {
     let room = common::Room::new(2.0, 1.5);
     let geometry = CrawlerGeometry::default();
-    let config = FilterConfig {
-        particles: 64,
-        model,
-        ..FilterConfig::default()
-    };
+    let config = FilterConfig { particles: 64, model, ..FilterConfig::default() };
     let start = Pose2::new(-0.5, -0.5, 0.0);
     let mut filter = ParticleFilter::new(config, geometry.clone(), start, 3).unwrap();
     let mut truth = start;
@@ -61,9 +55,7 @@ fn allocations_in_steady_state(model: SensorModelKind) -> (usize, usize) {
         let cmd = common::command(step);
         truth = cmd.apply(&truth);
         common::read(&room, &truth, &geometry, &mut sonar);
-        let imu = [ImuReading::AbsoluteYaw {
-            yaw_rad: truth.yaw_rad,
-        }];
+        let imu = [ImuReading::AbsoluteYaw { yaw_rad: truth.yaw_rad }];
         if step == 300 {
             let (_, held) = filter.tile_sharing();
             filter.reserve_tiles(held);
@@ -82,19 +74,10 @@ fn allocations_in_steady_state(model: SensorModelKind) -> (usize, usize) {
 #[test]
 fn steady_state_step_does_not_allocate() {
     // Run the pool first so that rayon's one-time thread start-up is not counted.
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
     for model in [SensorModelKind::LikelihoodField, SensorModelKind::Beam] {
         let (allocations, resampled) = pool.install(|| allocations_in_steady_state(model));
-        assert!(
-            resampled > 0,
-            "{model:?}: the counted steps must include resampling"
-        );
-        assert_eq!(
-            allocations, 0,
-            "{model:?}: {allocations} allocations in 200 steady-state steps"
-        );
+        assert!(resampled > 0, "{model:?}: the counted steps must include resampling");
+        assert_eq!(allocations, 0, "{model:?}: {allocations} allocations in 200 steady-state steps");
     }
 }

@@ -55,11 +55,8 @@ fn effective_sweep(args: &BatchRunArgs) -> Result<SweepFile> {
         sweep.worlds = vec![EMBEDDED_WORLD.to_string()];
     }
     if sweep.filters.is_empty() {
-        sweep.filters = if sweep.config.filters.is_empty() {
-            vec![DEFAULT_FILTER.into()]
-        } else {
-            sweep.config.filters.clone()
-        };
+        sweep.filters =
+            if sweep.config.filters.is_empty() { vec![DEFAULT_FILTER.into()] } else { sweep.config.filters.clone() };
     }
     if sweep.seeds.is_empty() {
         sweep.seeds = "1".into();
@@ -78,25 +75,16 @@ fn run_sweep(args: BatchRunArgs) -> Result<()> {
     let sweep = effective_sweep(&args)?;
     let seeds = parse_seeds(&sweep.seeds)?;
     let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
-    let out = args
-        .out
-        .clone()
-        .context("--out DIR is required (the folder for the sweep's results)")?;
+    let out = args.out.clone().context("--out DIR is required (the folder for the sweep's results)")?;
     if let Some(jobs) = sweep.jobs.filter(|&j| j == 0) {
         bail!("--jobs must be at least 1, not {jobs}");
     }
     // Everything is checked before anything is written: worlds load, filters parse, plans build.
     let trajectory = match &args.trajectory {
-        Some(p) => Some(
-            Trajectory::load(p).with_context(|| format!("loading trajectory {}", p.display()))?,
-        ),
+        Some(p) => Some(Trajectory::load(p).with_context(|| format!("loading trajectory {}", p.display()))?),
         None => None,
     };
-    let worlds: Vec<World> = sweep
-        .worlds
-        .iter()
-        .map(|w| load_world(w))
-        .collect::<Result<_>>()?;
+    let worlds: Vec<World> = sweep.worlds.iter().map(|w| load_world(w)).collect::<Result<_>>()?;
     let runs = expand_runs(&sweep.worlds, &seeds, shard);
     let plans: Vec<(RunId, SimRunPlan)> = runs
         .into_iter()
@@ -113,9 +101,7 @@ fn run_sweep(args: BatchRunArgs) -> Result<()> {
                 drive: if sweep.explore {
                     Drive::Explore(sweep.config.explore.clone())
                 } else {
-                    Drive::Trajectory {
-                        open_loop: sweep.open_loop,
-                    }
+                    Drive::Trajectory { open_loop: sweep.open_loop }
                 },
             })
             .with_context(|| format!("run {} ({} seed {})", id.run, id.world, id.seed))?;
@@ -125,37 +111,25 @@ fn run_sweep(args: BatchRunArgs) -> Result<()> {
     prepare_output_dir(&out, "summary.csv", args.force)?;
     std::fs::write(out.join("config.toml"), sweep.to_toml()).context("writing config.toml")?;
 
-    let jobs = sweep
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let jobs = sweep.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let total: u64 = plans.iter().map(|(_, p)| p.steps as u64).sum();
     eprintln!(
         "batch: {} runs ({} worlds x {} seeds{}), {} filters each, {} jobs",
         plans.len(),
         sweep.worlds.len(),
         seeds.len(),
-        shard.map_or(String::new(), |s| format!(
-            ", shard {}/{}",
-            s.index, s.count
-        )),
+        shard.map_or(String::new(), |s| format!(", shard {}/{}", s.index, s.count)),
         sweep.filters.len(),
         jobs
     );
     let progress = ProgressBar::new(total);
     progress.set_style(
-        ProgressStyle::with_template(
-            "{spinner} {bar:40} {percent}%  {pos}/{len} steps  elapsed {elapsed}  eta {eta}",
-        )
-        .expect("valid template"),
+        ProgressStyle::with_template("{spinner} {bar:40} {percent}%  {pos}/{len} steps  elapsed {elapsed}  eta {eta}")
+            .expect("valid template"),
     );
-    let options = EvaluationOptions {
-        position_only_truth: sweep.position_only_truth,
-    };
+    let options = EvaluationOptions { position_only_truth: sweep.position_only_truth };
     let plots = sweep.plots.unwrap_or(true);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .context("starting the thread pool")?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().context("starting the thread pool")?;
     let rows: Vec<Vec<SummaryRow>> = pool.install(|| {
         plans
             .par_iter()
@@ -191,11 +165,8 @@ fn finish(out: &Path, summary: Summary) -> Result<()> {
             })
             .collect();
         let file = out.join(format!("ate-{i}.png"));
-        plot_ate_boxes(
-            &file,
-            &format!("ATE per filter over seeds: {world}"),
-            &per_filter,
-        )?;
+        let seeds = summary.runs.iter().filter(|r| r.world == *world && r.filter_index == 0).count();
+        plot_ate_boxes(&file, &format!("ATE per filter over {seeds} seeds: {world}"), &per_filter)?;
     }
     print!("{}", summary.table());
     eprintln!("wrote {}", out.display());
@@ -208,10 +179,7 @@ fn run_merge(args: MergeArgs) -> Result<()> {
     for dir in &args.dirs {
         let s = Summary::read(dir)?;
         for r in s.runs {
-            if rows
-                .iter()
-                .any(|o: &SummaryRow| o.run == r.run && o.filter_index == r.filter_index)
-            {
+            if rows.iter().any(|o: &SummaryRow| o.run == r.run && o.filter_index == r.filter_index) {
                 bail!(
                     "run {} ({} seed {}) appears in more than one input; merge each shard once",
                     r.run,
@@ -225,10 +193,7 @@ fn run_merge(args: MergeArgs) -> Result<()> {
             .with_context(|| format!("reading {}/config.toml", dir.display()))?;
         match &config {
             None => config = Some(text),
-            Some(c) if *c != text => bail!(
-                "{} was made by another sweep (its config.toml differs)",
-                dir.display()
-            ),
+            Some(c) if *c != text => bail!("{} was made by another sweep (its config.toml differs)", dir.display()),
             Some(_) => {}
         }
     }
@@ -251,8 +216,7 @@ fn copy_tree(from: &Path, to: &PathBuf) -> Result<()> {
         if entry.file_type()?.is_dir() {
             copy_tree(&entry.path(), &dest)?;
         } else {
-            std::fs::copy(entry.path(), &dest)
-                .with_context(|| format!("copying {}", entry.path().display()))?;
+            std::fs::copy(entry.path(), &dest).with_context(|| format!("copying {}", entry.path().display()))?;
         }
     }
     Ok(())

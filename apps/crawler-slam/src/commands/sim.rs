@@ -29,18 +29,13 @@ pub fn run(args: SimArgs) -> Result<()> {
         None => (default_world(), "loop (embedded)".to_string()),
     };
     let trajectory = match &args.trajectory {
-        Some(path) => Some(
-            Trajectory::load(path)
-                .with_context(|| format!("loading trajectory {}", path.display()))?,
-        ),
+        Some(path) => Some(Trajectory::load(path).with_context(|| format!("loading trajectory {}", path.display()))?),
         None => None,
     };
     let plan = SimRunPlan::prepare(PlanInputs {
         world_name,
         world,
-        start: args
-            .start
-            .map(|(x, y, yaw)| Pose2::new(x, y, yaw.to_radians())),
+        start: args.start.map(|(x, y, yaw)| Pose2::new(x, y, yaw.to_radians())),
         trajectory,
         steps: args.steps,
         seed: args.seed,
@@ -51,27 +46,21 @@ pub fn run(args: SimArgs) -> Result<()> {
         } else if let Some((x_m, y_m)) = args.goal {
             Drive::Goal { x_m, y_m }
         } else {
-            Drive::Trajectory {
-                open_loop: args.open_loop,
-            }
+            Drive::Trajectory { open_loop: args.open_loop }
         },
     })?;
     if let Some(path) = &args.report {
         check_output_file(path)?;
     }
 
-    let pool = rayon::ThreadPoolBuilder::new()
-        .build()
-        .context("starting the thread pool")?;
+    let pool = rayon::ThreadPoolBuilder::new().build().context("starting the thread pool")?;
     // The run happens inside the pool so the filters' parallel loops never go through rayon's
     // global injector (which allocates).
     let outcome = pool.install(|| {
         let progress = ProgressBar::new(plan.steps as u64);
         progress.set_style(
-            ProgressStyle::with_template(
-                "{spinner} {bar:40} {pos}/{len} steps  {per_sec}  eta {eta}",
-            )
-            .expect("valid template"),
+            ProgressStyle::with_template("{spinner} {bar:40} {pos}/{len} steps  {per_sec}  eta {eta}")
+                .expect("valid template"),
         );
         let outcome = plan.run(&EvaluationOptions::default(), || progress.inc(1));
         progress.finish_and_clear();

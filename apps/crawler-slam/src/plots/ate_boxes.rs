@@ -46,24 +46,9 @@ impl BoxStats {
         let q1 = percentile(&sorted, 0.25);
         let q3 = percentile(&sorted, 0.75);
         let fence = 1.5 * (q3 - q1);
-        let whisker_lo = sorted
-            .iter()
-            .copied()
-            .find(|&v| v >= q1 - fence)
-            .unwrap_or(q1);
-        let whisker_hi = sorted
-            .iter()
-            .rev()
-            .copied()
-            .find(|&v| v <= q3 + fence)
-            .unwrap_or(q3);
-        Some(Self {
-            whisker_lo,
-            q1,
-            median: percentile(&sorted, 0.5),
-            q3,
-            whisker_hi,
-        })
+        let whisker_lo = sorted.iter().copied().find(|&v| v >= q1 - fence).unwrap_or(q1);
+        let whisker_hi = sorted.iter().rev().copied().find(|&v| v <= q3 + fence).unwrap_or(q3);
+        Some(Self { whisker_lo, q1, median: percentile(&sorted, 0.5), q3, whisker_hi })
     }
 }
 
@@ -80,17 +65,19 @@ fn draw(path: &Path, title: &str, per_filter: &[(&str, Vec<f64>)]) -> Result<()>
     let slots = n.max(3) as f64;
     let centre = (n.max(1) - 1) as f64 / 2.0;
     let x_range = (centre - slots / 2.0)..(centre + slots / 2.0);
-    let data_max = style::finite_range(per_filter.iter().flat_map(|(_, v)| v.iter().copied()))
-        .map(|(_, hi)| hi);
+    let data_max = style::finite_range(per_filter.iter().flat_map(|(_, v)| v.iter().copied())).map(|(_, hi)| hi);
     let y_top = data_max.filter(|m| *m > 0.0).unwrap_or(0.1) * 1.15;
 
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE)?;
     let area = style::titled(&root, title)?;
+    // Long specs break after each comma, one override per line, so many filters still fit.
+    let label_lines: Vec<Vec<String>> = per_filter.iter().map(|(label, _)| label_lines(label)).collect();
+    let max_lines = label_lines.iter().map(Vec::len).max().unwrap_or(1) as u32;
     let mut chart = ChartBuilder::on(&area)
         .margin(15)
         .margin_right(30)
-        .x_label_area_size(75)
+        .x_label_area_size(60 + 22 * max_lines)
         .y_label_area_size(85)
         .build_cartesian_2d(x_range.clone(), 0.0..y_top)?;
     chart
@@ -103,7 +90,7 @@ fn draw(path: &Path, title: &str, per_filter: &[(&str, Vec<f64>)]) -> Result<()>
         .light_line_style(RGBColor(238, 238, 238))
         .draw()?;
 
-    for (i, (label, values)) in per_filter.iter().enumerate() {
+    for (i, (_, values)) in per_filter.iter().enumerate() {
         let color = style::filter_color(i);
         let x = i as f64;
         let stats = BoxStats::of(values);
@@ -118,24 +105,14 @@ fn draw(path: &Path, title: &str, per_filter: &[(&str, Vec<f64>)]) -> Result<()>
             chart.draw_series([
                 PathElement::new(vec![(x, s.q3), (x, s.whisker_hi)], stroke),
                 PathElement::new(vec![(x, s.q1), (x, s.whisker_lo)], stroke),
-                PathElement::new(
-                    vec![(x - cap, s.whisker_hi), (x + cap, s.whisker_hi)],
-                    stroke,
-                ),
-                PathElement::new(
-                    vec![(x - cap, s.whisker_lo), (x + cap, s.whisker_lo)],
-                    stroke,
-                ),
+                PathElement::new(vec![(x - cap, s.whisker_hi), (x + cap, s.whisker_hi)], stroke),
+                PathElement::new(vec![(x - cap, s.whisker_lo), (x + cap, s.whisker_lo)], stroke),
                 PathElement::new(vec![(l, s.median), (r, s.median)], BLACK.stroke_width(3)),
             ])?;
         }
         let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
         let spread = |j: usize| {
-            if finite.len() < 2 {
-                0.0
-            } else {
-                (j as f64 / (finite.len() - 1) as f64 - 0.5) * 1.2 * BOX_HALF_WIDTH
-            }
+            if finite.len() < 2 { 0.0 } else { (j as f64 / (finite.len() - 1) as f64 - 0.5) * 1.2 * BOX_HALF_WIDTH }
         };
         chart.draw_series(finite.iter().enumerate().map(|(j, &v)| {
             EmptyElement::at((x + spread(j), v))
@@ -147,26 +124,24 @@ fn draw(path: &Path, title: &str, per_filter: &[(&str, Vec<f64>)]) -> Result<()>
         let (px, py) = chart.backend_coord(&(x, 0.0));
         let skipped = values.len() - finite.len();
         let summary = match stats {
-            Some(s) => format!("median {:.3} m, {} seeds", s.median, finite.len()),
+            Some(s) => format!("median {:.3} m", s.median),
             None => "no data".to_string(),
         };
-        let summary = if skipped > 0 {
-            format!("{summary} ({skipped} non-finite)")
-        } else {
-            summary
-        };
+        let summary = if skipped > 0 { format!("{summary} ({skipped} non-finite)") } else { summary };
         let top_centre = Pos::new(HPos::Center, VPos::Top);
-        root.draw(&Text::new(
-            label.to_string(),
-            (px, py + 12),
-            font(style::AXIS_DESC_SIZE).color(&BLACK).pos(top_centre),
-        ))?;
+        let size = if per_filter.len() > 4 { style::TICK_SIZE } else { style::AXIS_DESC_SIZE };
+        let lines = &label_lines[i];
+        for (k, line) in lines.iter().enumerate() {
+            root.draw(&Text::new(
+                line.clone(),
+                (px, py + 12 + 22 * k as i32),
+                font(size).color(&BLACK).pos(top_centre),
+            ))?;
+        }
         root.draw(&Text::new(
             summary,
-            (px, py + 40),
-            font(style::TICK_SIZE)
-                .color(&style::DEAD_RECKONING)
-                .pos(top_centre),
+            (px, py + 16 + 22 * lines.len() as i32),
+            font(style::TICK_SIZE).color(&style::DEAD_RECKONING).pos(top_centre),
         ))?;
     }
     if data_max.is_none() {
@@ -176,25 +151,42 @@ fn draw(path: &Path, title: &str, per_filter: &[(&str, Vec<f64>)]) -> Result<()>
     Ok(())
 }
 
+/// A filter spec broken after its colon and each comma: `beam:100,rays=3` -> `beam:`, `100,`,
+/// `rays=3`.
+fn label_lines(label: &str) -> Vec<String> {
+    let mut lines = Vec::new();
+    let mut current = String::new();
+    for ch in label.chars() {
+        current.push(ch);
+        if ch == ',' || (ch == ':' && lines.is_empty()) {
+            lines.push(std::mem::take(&mut current));
+        }
+    }
+    if !current.is_empty() || lines.is_empty() {
+        lines.push(current);
+    }
+    lines
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::test_util::{load, pixels_of};
     use super::*;
 
     #[test]
+    fn labels_break_after_the_colon_and_commas() {
+        assert_eq!(label_lines("beam:100,rays=3"), vec!["beam:", "100,", "rays=3"]);
+        assert_eq!(label_lines("lf"), vec!["lf"]);
+        assert_eq!(label_lines(""), vec![""]);
+    }
+
+    #[test]
     fn box_stats_follow_tukey() {
         let s = BoxStats::of(&[1.0, 2.0, 3.0, 4.0, 100.0, f64::NAN]).unwrap();
         assert_eq!((s.q1, s.median, s.q3), (2.0, 3.0, 4.0));
-        assert_eq!(
-            (s.whisker_lo, s.whisker_hi),
-            (1.0, 4.0),
-            "100 is an outlier"
-        );
+        assert_eq!((s.whisker_lo, s.whisker_hi), (1.0, 4.0), "100 is an outlier");
         let one = BoxStats::of(&[0.5]).unwrap();
-        assert_eq!(
-            (one.whisker_lo, one.median, one.whisker_hi),
-            (0.5, 0.5, 0.5)
-        );
+        assert_eq!((one.whisker_lo, one.median, one.whisker_hi), (0.5, 0.5, 0.5));
         assert!(BoxStats::of(&[f64::NAN]).is_none());
     }
 
@@ -203,10 +195,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("ate.png");
         let per_filter = [
-            (
-                "likelihood-field:100",
-                vec![0.08, 0.1, 0.12, 0.09, 0.11, 0.3],
-            ),
+            ("likelihood-field:100", vec![0.08, 0.1, 0.12, 0.09, 0.11, 0.3]),
             ("beam:100", vec![0.2, 0.25, 0.22, 0.28, 0.24, 0.21]),
             ("dead reckoning", vec![0.5, 0.7, 0.6, 0.9, 0.55, 0.65]),
         ];
@@ -230,12 +219,7 @@ mod tests {
     fn ate_boxes_work_with_one_value_and_with_no_values() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("one.png");
-        plot_ate_boxes(
-            &path,
-            "one seed",
-            &[("lf:100", vec![0.1]), ("beam:100", vec![0.2])],
-        )
-        .unwrap();
+        plot_ate_boxes(&path, "one seed", &[("lf:100", vec![0.1]), ("beam:100", vec![0.2])]).unwrap();
         let image = load(&path);
         assert!(pixels_of(&image, style::filter_color(0)).len() > 30);
         assert!(pixels_of(&image, style::filter_color(1)).len() > 30);

@@ -65,12 +65,7 @@ impl Errors {
                 [ex, ey, yaw_deg, position, cum]
             })
             .collect();
-        Self {
-            label: label.to_string(),
-            color,
-            dashed,
-            rows,
-        }
+        Self { label: label.to_string(), color, dashed, rows }
     }
 }
 
@@ -84,36 +79,11 @@ struct Panel {
 }
 
 const PANELS: [Panel; 5] = [
-    Panel {
-        column: 0,
-        caption: "x error (estimate - truth)",
-        y_desc: "x error (m)",
-        min_span: 0.02,
-    },
-    Panel {
-        column: 1,
-        caption: "y error (estimate - truth)",
-        y_desc: "y error (m)",
-        min_span: 0.02,
-    },
-    Panel {
-        column: 2,
-        caption: "yaw error (estimate - truth)",
-        y_desc: "yaw error (deg)",
-        min_span: 1.0,
-    },
-    Panel {
-        column: 3,
-        caption: "position error",
-        y_desc: "error (m)",
-        min_span: 0.02,
-    },
-    Panel {
-        column: 4,
-        caption: "cumulative position error (sum over steps)",
-        y_desc: "cumulative (m)",
-        min_span: 0.1,
-    },
+    Panel { column: 0, caption: "x error (estimate - truth)", y_desc: "x error (m)", min_span: 0.02 },
+    Panel { column: 1, caption: "y error (estimate - truth)", y_desc: "y error (m)", min_span: 0.02 },
+    Panel { column: 2, caption: "yaw error (estimate - truth)", y_desc: "yaw error (deg)", min_span: 1.0 },
+    Panel { column: 3, caption: "position error", y_desc: "error (m)", min_span: 0.02 },
+    Panel { column: 4, caption: "cumulative position error (sum over steps)", y_desc: "cumulative (m)", min_span: 0.1 },
 ];
 
 fn draw(
@@ -126,29 +96,14 @@ fn draw(
 ) -> Result<()> {
     let mut tracks = Vec::new();
     if !dead_reckoning.is_empty() {
-        tracks.push(Errors::new(
-            "dead reckoning",
-            style::DEAD_RECKONING,
-            true,
-            dead_reckoning,
-            truth,
-        ));
+        tracks.push(Errors::new("dead reckoning", style::DEAD_RECKONING, true, dead_reckoning, truth));
     }
     for (i, s) in filters.iter().enumerate() {
-        tracks.push(Errors::new(
-            s.label,
-            style::filter_color(i),
-            false,
-            s.poses,
-            truth,
-        ));
+        tracks.push(Errors::new(s.label, style::filter_color(i), false, s.poses, truth));
     }
     let steps = tracks.iter().map(|t| t.rows.len()).max().unwrap_or(0);
     let x_range = 0.0..(steps.max(2) - 1) as f64;
-    let panels: Vec<&Panel> = PANELS
-        .iter()
-        .filter(|p| with_heading || p.column != 2)
-        .collect();
+    let panels: Vec<&Panel> = PANELS.iter().filter(|p| with_heading || p.column != 2).collect();
 
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE)?;
@@ -157,11 +112,7 @@ fn draw(
     let mut any_data = false;
     for (k, (panel, panel_area)) in panels.iter().zip(&areas).enumerate() {
         let last = k + 1 == panels.len();
-        let values = || {
-            tracks
-                .iter()
-                .flat_map(|t| t.rows.iter().map(|r| r[panel.column]))
-        };
+        let values = || tracks.iter().flat_map(|t| t.rows.iter().map(|r| r[panel.column]));
         let y_data = style::finite_range(values());
         any_data |= y_data.is_some();
         // Keep zero in view: errors are read against it.
@@ -195,13 +146,7 @@ fn draw(
             )))?;
         }
         for track in &tracks {
-            let runs = style::finite_runs(
-                track
-                    .rows
-                    .iter()
-                    .enumerate()
-                    .map(|(i, r)| (i as f64, r[panel.column])),
-            );
+            let runs = style::finite_runs(track.rows.iter().enumerate().map(|(i, r)| (i as f64, r[panel.column])));
             let line = track.color.stroke_width(2);
             for run in runs {
                 if track.dashed {
@@ -212,17 +157,16 @@ fn draw(
             }
             if last {
                 let (color, dashed) = (track.color, track.dashed);
-                chart
-                    .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
-                    .label(track.label.as_str())
-                    .legend(move |(x, y)| {
+                chart.draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?.label(track.label.as_str()).legend(
+                    move |(x, y)| {
                         let points = vec![(x, y), (x + 24, y)];
                         if dashed {
                             DashedPathElement::new(points, 7, 4, color.stroke_width(2)).into_dyn()
                         } else {
                             PathElement::new(points, color.stroke_width(2)).into_dyn()
                         }
-                    });
+                    },
+                );
             }
         }
         if last && !tracks.is_empty() {
@@ -238,11 +182,8 @@ fn draw(
         }
     }
     if !any_data {
-        let note = if truth.is_empty() {
-            "no ground truth: errors cannot be computed"
-        } else {
-            "no finite errors to plot"
-        };
+        let note =
+            if truth.is_empty() { "no ground truth: errors cannot be computed" } else { "no finite errors to plot" };
         style::draw_note(&area, note)?;
     }
     root.present()?;
@@ -258,11 +199,7 @@ mod tests {
         (0..n)
             .map(|i| {
                 let i = i as f64;
-                Pose2::new(
-                    0.05 * i + drift_per_step_m * i,
-                    0.3 * drift_per_step_m * i,
-                    yaw_drift_rad * i,
-                )
+                Pose2::new(0.05 * i + drift_per_step_m * i, 0.3 * drift_per_step_m * i, yaw_drift_rad * i)
             })
             .collect()
     }
@@ -274,10 +211,7 @@ mod tests {
         let truth = line(300, 0.0, 0.0);
         let dr = line(300, 0.002, 0.003);
         let est = line(300, 0.0004, -0.0005);
-        let filters = [Series {
-            label: "beam:100",
-            poses: &est,
-        }];
+        let filters = [Series { label: "beam:100", poses: &est }];
         plot_errors(&path, "errors", &truth, &dr, &filters, true).unwrap();
         let image = load(&path);
         assert_eq!(image.dimensions(), SIZE);
@@ -288,10 +222,7 @@ mod tests {
         let panel_h = SIZE.1 / 5;
         for k in 0..5 {
             let band = (k * panel_h + 40)..((k + 1) * panel_h);
-            assert!(
-                blue.iter().any(|&(_, y)| band.contains(&y)),
-                "blue line in panel {k}"
-            );
+            assert!(blue.iter().any(|&(_, y)| band.contains(&y)), "blue line in panel {k}");
         }
     }
 
@@ -301,10 +232,7 @@ mod tests {
         let path = dir.path().join("errors.png");
         let truth = line(100, 0.0, 0.0);
         let est = line(100, 0.001, 0.0);
-        let filters = [Series {
-            label: "f",
-            poses: &est,
-        }];
+        let filters = [Series { label: "f", poses: &est }];
         plot_errors(&path, "position only", &truth, &[], &filters, false).unwrap();
         assert_eq!(load(&path).dimensions(), SIZE);
     }
@@ -320,10 +248,7 @@ mod tests {
         let mut est = line(60, 0.001, 0.001);
         est[10].x_m = f64::NAN;
         est[11].yaw_rad = f64::NAN;
-        let filters = [Series {
-            label: "nan",
-            poses: &est,
-        }];
+        let filters = [Series { label: "nan", poses: &est }];
         let path = dir.path().join("nan.png");
         plot_errors(&path, "nan", &truth, &[], &filters, true).unwrap();
         assert!(pixels_of(&load(&path), style::filter_color(0)).len() > 200);

@@ -16,58 +16,35 @@ pub const SIZE: (u32, u32) = (1000, 700);
 /// of a fortieth of the run, at most 25 steps; the plot says which). Use [`plot_neff_fraction`] to compare filters
 /// with different particle counts.
 pub fn plot_neff(path: &Path, title: &str, series: &[(&str, &[f64])]) -> Result<()> {
-    let series: Vec<(String, Vec<f64>)> = series
-        .iter()
-        .map(|(label, values)| (label.to_string(), values.to_vec()))
-        .collect();
+    let series: Vec<(String, Vec<f64>)> =
+        series.iter().map(|(label, values)| (label.to_string(), values.to_vec())).collect();
     plot(path, title, &series, "N_eff (particles)", None)
 }
 
 /// Plots N_eff as a fraction of the particle count (from 0 to 1) per step for each
 /// `(label, n_eff, particle_count)` series to the PNG file `path`, so filters with 10 and 1000
 /// particles share one readable axis. A particle count of zero gives no finite values.
-pub fn plot_neff_fraction(
-    path: &Path,
-    title: &str,
-    series: &[(&str, &[f64], usize)],
-) -> Result<()> {
+pub fn plot_neff_fraction(path: &Path, title: &str, series: &[(&str, &[f64], usize)]) -> Result<()> {
     let series: Vec<(String, Vec<f64>)> = series
         .iter()
         .map(|&(label, values, particles)| {
             let n = particles as f64;
-            let fractions = values
-                .iter()
-                .map(|v| if particles > 0 { v / n } else { f64::NAN })
-                .collect();
+            let fractions = values.iter().map(|v| if particles > 0 { v / n } else { f64::NAN }).collect();
             (label.to_string(), fractions)
         })
         .collect();
     plot(path, title, &series, "N_eff / particle count", Some(1.0))
 }
 
-fn plot(
-    path: &Path,
-    title: &str,
-    series: &[(String, Vec<f64>)],
-    y_desc: &str,
-    y_max: Option<f64>,
-) -> Result<()> {
+fn plot(path: &Path, title: &str, series: &[(String, Vec<f64>)], y_desc: &str, y_max: Option<f64>) -> Result<()> {
     style::ensure_fonts()?;
     style::check_output(path)?;
-    draw(path, title, series, y_desc, y_max)
-        .with_context(|| format!("plotting N_eff to {}", path.display()))
+    draw(path, title, series, y_desc, y_max).with_context(|| format!("plotting N_eff to {}", path.display()))
 }
 
-fn draw(
-    path: &Path,
-    title: &str,
-    series: &[(String, Vec<f64>)],
-    y_desc: &str,
-    y_max: Option<f64>,
-) -> Result<()> {
+fn draw(path: &Path, title: &str, series: &[(String, Vec<f64>)], y_desc: &str, y_max: Option<f64>) -> Result<()> {
     let steps = series.iter().map(|(_, v)| v.len()).max().unwrap_or(0);
-    let data_max = style::finite_range(series.iter().flat_map(|(_, v)| v.iter().copied()))
-        .map(|(_, hi)| hi.max(0.0));
+    let data_max = style::finite_range(series.iter().flat_map(|(_, v)| v.iter().copied())).map(|(_, hi)| hi.max(0.0));
     let data_top = y_max.or(data_max).filter(|t| *t > 0.0).unwrap_or(1.0) * 1.05;
     // Headroom above the data for the legend, so it never hides a line.
     let legend_px = (26 * series.len() + 30) as f64;
@@ -106,18 +83,14 @@ fn draw(
         chart
             .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
             .label(legend)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
-            });
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3)));
         let raw = style::finite_runs(values.iter().enumerate().map(|(i, v)| (i as f64, *v)));
         if window > 1 {
             for run in raw {
                 chart.draw_series(LineSeries::new(run, color.mix(0.3).stroke_width(1)))?;
             }
             let smooth = moving_mean(values, window);
-            for run in
-                style::finite_runs(smooth.into_iter().enumerate().map(|(i, v)| (i as f64, v)))
-            {
+            for run in style::finite_runs(smooth.into_iter().enumerate().map(|(i, v)| (i as f64, v))) {
                 chart.draw_series(LineSeries::new(run, color.stroke_width(3)))?;
             }
         } else {
@@ -163,10 +136,7 @@ fn moving_mean(values: &[f64], window: usize) -> Vec<f64> {
     (0..values.len())
         .map(|i| {
             let slice = &values[i.saturating_sub(half)..(i + half + 1).min(values.len())];
-            let (sum, n) = slice
-                .iter()
-                .filter(|v| v.is_finite())
-                .fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+            let (sum, n) = slice.iter().filter(|v| v.is_finite()).fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
             if n == 0 { f64::NAN } else { sum / n as f64 }
         })
         .collect()
@@ -191,9 +161,7 @@ mod tests {
     use super::*;
 
     fn wave(n: usize, scale: f64) -> Vec<f64> {
-        (0..n)
-            .map(|i| scale * (0.6 + 0.3 * (i as f64 * 0.1 + scale).sin()))
-            .collect()
+        (0..n).map(|i| scale * (0.6 + 0.3 * (i as f64 * 0.1 + scale).sin())).collect()
     }
 
     #[test]
@@ -227,11 +195,7 @@ mod tests {
         plot_neff_fraction(
             &path,
             "N_eff fraction",
-            &[
-                ("lf:10", &small, 10),
-                ("lf:1000", &large, 1000),
-                ("none", &[], 0),
-            ],
+            &[("lf:10", &small, 10), ("lf:1000", &large, 1000), ("none", &[], 0)],
         )
         .unwrap();
         let image = load(&path);

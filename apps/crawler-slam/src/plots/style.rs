@@ -88,18 +88,10 @@ pub fn step_label(step: &f64) -> String {
 /// as the tick spacing needs, and never "-0.0".
 pub fn tick_formatter(span: f64, ticks: usize) -> impl Fn(&f64) -> String {
     let step = span.abs() / ticks.max(1) as f64;
-    let decimals = if step > 0.0 && step.is_finite() {
-        (-step.log10()).ceil().clamp(0.0, 6.0) as usize
-    } else {
-        1
-    };
+    let decimals = if step > 0.0 && step.is_finite() { (-step.log10()).ceil().clamp(0.0, 6.0) as usize } else { 1 };
     move |v: &f64| {
         let text = format!("{v:.decimals$}");
-        if text
-            .trim_start_matches('-')
-            .chars()
-            .all(|c| c == '0' || c == '.')
-        {
+        if text.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
             text.trim_start_matches('-').to_string()
         } else {
             text
@@ -138,13 +130,10 @@ pub fn finite_runs(points: impl IntoIterator<Item = (f64, f64)>) -> Vec<Vec<(f64
 
 /// The range of the finite values, or `None` when there are none.
 pub fn finite_range(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
-    values
-        .into_iter()
-        .filter(|v| v.is_finite())
-        .fold(None, |acc, v| match acc {
-            None => Some((v, v)),
-            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
-        })
+    values.into_iter().filter(|v| v.is_finite()).fold(None, |acc, v| match acc {
+        None => Some((v, v)),
+        Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+    })
 }
 
 /// `range` widened by `fraction` of its span on each side; a degenerate (or missing) range becomes
@@ -161,12 +150,7 @@ pub fn padded(range: Option<(f64, f64)>, fraction: f64, min_span: f64) -> (f64, 
 
 /// Widens the shorter of two ranges about its centre so that one metre spans the same number of
 /// pixels along x and y on a plotting area of `width_px` x `height_px`.
-pub fn equal_aspect(
-    x: (f64, f64),
-    y: (f64, f64),
-    width_px: u32,
-    height_px: u32,
-) -> ((f64, f64), (f64, f64)) {
+pub fn equal_aspect(x: (f64, f64), y: (f64, f64), width_px: u32, height_px: u32) -> ((f64, f64), (f64, f64)) {
     let (w, h) = (width_px.max(1) as f64, height_px.max(1) as f64);
     let (sx, sy) = ((x.1 - x.0) / w, (y.1 - y.0) / h);
     let scale = sx.max(sy);
@@ -183,18 +167,11 @@ where
     DB::ErrorType: 'static,
 {
     let (w, h) = area.dim_in_pixel();
-    let style = font(AXIS_DESC_SIZE + 4).color(&DEAD_RECKONING).pos(
-        plotters::style::text_anchor::Pos::new(
-            plotters::style::text_anchor::HPos::Center,
-            plotters::style::text_anchor::VPos::Center,
-        ),
-    );
-    area.draw(&Text::new(
-        note.to_string(),
-        (w as i32 / 2, h as i32 / 2),
-        style,
-    ))
-    .map_err(|e| anyhow!("{e}"))
+    let style = font(AXIS_DESC_SIZE + 4).color(&DEAD_RECKONING).pos(plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Center,
+        plotters::style::text_anchor::VPos::Center,
+    ));
+    area.draw(&Text::new(note.to_string(), (w as i32 / 2, h as i32 / 2), style)).map_err(|e| anyhow!("{e}"))
 }
 
 #[cfg(test)]

@@ -55,20 +55,8 @@ fn draw(
     filters: &[Series],
 ) -> Result<()> {
     let mut tracks = vec![
-        Track {
-            label: "truth",
-            poses: truth,
-            color: style::TRUTH,
-            width: 4,
-            dashed: false,
-        },
-        Track {
-            label: "dead reckoning",
-            poses: dead_reckoning,
-            color: style::DEAD_RECKONING,
-            width: 2,
-            dashed: true,
-        },
+        Track { label: "truth", poses: truth, color: style::TRUTH, width: 4, dashed: false },
+        Track { label: "dead reckoning", poses: dead_reckoning, color: style::DEAD_RECKONING, width: 2, dashed: true },
     ];
     tracks.extend(filters.iter().enumerate().map(|(i, s)| Track {
         label: s.label,
@@ -87,28 +75,12 @@ fn draw(
     // Extent: the known part of the map and every finite pose.
     let all_poses = || tracks.iter().flat_map(|t| t.poses.iter());
     let map_extent = map.and_then(known_extent_m);
-    let x = style::finite_range(
-        all_poses()
-            .map(|p| p.x_m)
-            .chain(map_extent.iter().flat_map(|e| [e.0.0, e.0.1])),
-    );
-    let y = style::finite_range(
-        all_poses()
-            .map(|p| p.y_m)
-            .chain(map_extent.iter().flat_map(|e| [e.1.0, e.1.1])),
-    );
+    let x = style::finite_range(all_poses().map(|p| p.x_m).chain(map_extent.iter().flat_map(|e| [e.0.0, e.0.1])));
+    let y = style::finite_range(all_poses().map(|p| p.y_m).chain(map_extent.iter().flat_map(|e| [e.1.0, e.1.1])));
     let has_data = x.is_some() || map_extent.is_some();
     let (w, h) = area.dim_in_pixel();
-    let plot_px = (
-        w.saturating_sub(2 * MARGIN + Y_LABEL_AREA),
-        h.saturating_sub(2 * MARGIN + X_LABEL_AREA),
-    );
-    let (x, y) = style::equal_aspect(
-        style::padded(x, 0.04, 1.0),
-        style::padded(y, 0.04, 1.0),
-        plot_px.0,
-        plot_px.1,
-    );
+    let plot_px = (w.saturating_sub(2 * MARGIN + Y_LABEL_AREA), h.saturating_sub(2 * MARGIN + X_LABEL_AREA));
+    let (x, y) = style::equal_aspect(style::padded(x, 0.04, 1.0), style::padded(y, 0.04, 1.0), plot_px.0, plot_px.1);
 
     let mut chart = ChartBuilder::on(&area)
         .margin(MARGIN)
@@ -126,8 +98,7 @@ fn draw(
         .axis_desc_style(font(style::AXIS_DESC_SIZE));
     if map.is_some() {
         // Faint major lines only, so the map stays readable.
-        mesh.light_line_style(TRANSPARENT)
-            .bold_line_style(BLUE.mix(0.12));
+        mesh.light_line_style(TRANSPARENT).bold_line_style(BLUE.mix(0.12));
     }
     mesh.draw()?;
 
@@ -135,24 +106,18 @@ fn draw(
         let runs = style::finite_runs(track.poses.iter().map(|p| (p.x_m, p.y_m)));
         let line = track.color.stroke_width(track.width);
         let (color, dashed, width) = (track.color, track.dashed, track.width);
-        let label = if runs.is_empty() {
-            format!("{} (no finite poses)", track.label)
-        } else {
-            track.label.to_string()
-        };
+        let label =
+            if runs.is_empty() { format!("{} (no finite poses)", track.label) } else { track.label.to_string() };
         // The legend entry hangs on an empty series, so a line broken by NaN is listed once.
-        chart
-            .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
-            .label(label)
-            .legend(move |(lx, ly)| {
-                let points = vec![(lx, ly), (lx + 24, ly)];
-                let style = color.stroke_width(width);
-                if dashed {
-                    DashedPathElement::new(points, 7, 4, style).into_dyn()
-                } else {
-                    PathElement::new(points, style).into_dyn()
-                }
-            });
+        chart.draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?.label(label).legend(move |(lx, ly)| {
+            let points = vec![(lx, ly), (lx + 24, ly)];
+            let style = color.stroke_width(width);
+            if dashed {
+                DashedPathElement::new(points, 7, 4, style).into_dyn()
+            } else {
+                PathElement::new(points, style).into_dyn()
+            }
+        });
         for run in &runs {
             if track.dashed {
                 chart.draw_series(DashedLineSeries::new(run.iter().copied(), 10, 6, line))?;
@@ -172,29 +137,20 @@ fn draw(
         .find(|(px, py)| px.is_finite() && py.is_finite());
     if let Some(start) = start {
         chart
-            .draw_series(std::iter::once(Circle::new(
-                start,
-                8,
-                BLACK.stroke_width(3),
-            )))?
+            .draw_series(std::iter::once(Circle::new(start, 8, BLACK.stroke_width(3))))?
             .label("start")
             .legend(|(lx, ly)| Circle::new((lx + 10, ly), 6, BLACK.stroke_width(2)));
     }
     if map.is_some() {
-        for (label, color) in [
-            ("occupied", style::MAP_OCCUPIED),
-            ("free", style::MAP_FREE),
-            ("unknown", style::MAP_UNKNOWN),
-        ] {
-            chart
-                .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
-                .label(label)
-                .legend(move |(lx, ly)| {
-                    // A filled square with a thin outline.
-                    EmptyElement::at((lx, ly))
-                        + Rectangle::new([(4, -7), (18, 7)], color.filled())
-                        + Rectangle::new([(4, -7), (18, 7)], BLACK.stroke_width(1))
-                });
+        for (label, color) in
+            [("occupied", style::MAP_OCCUPIED), ("free", style::MAP_FREE), ("unknown", style::MAP_UNKNOWN)]
+        {
+            chart.draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?.label(label).legend(move |(lx, ly)| {
+                // A filled square with a thin outline.
+                EmptyElement::at((lx, ly))
+                    + Rectangle::new([(4, -7), (18, 7)], color.filled())
+                    + Rectangle::new([(4, -7), (18, 7)], BLACK.stroke_width(1))
+            });
         }
     }
 
@@ -209,10 +165,7 @@ fn draw(
         .draw()?;
 
     if !has_data {
-        style::draw_note(
-            &chart.plotting_area().strip_coord_spec(),
-            "no trajectory data",
-        )?;
+        style::draw_note(&chart.plotting_area().strip_coord_spec(), "no trajectory data")?;
     }
     root.present()?;
     Ok(())
@@ -236,10 +189,7 @@ fn known_extent_m(map: &OccupancyGrid) -> Option<((f64, f64), (f64, f64))> {
         return None;
     }
     let res = map.geometry().resolution_m();
-    Some((
-        (min.0 as f64 * res, (max.0 + 1) as f64 * res),
-        (min.1 as f64 * res, (max.1 + 1) as f64 * res),
-    ))
+    Some(((min.0 as f64 * res, (max.0 + 1) as f64 * res), (min.1 as f64 * res, (max.1 + 1) as f64 * res)))
 }
 
 /// Paints every pixel of the plotting area with the state of the map cell under its centre.
@@ -274,16 +224,8 @@ fn emptiest_corner(tracks: &[Track], x: (f64, f64), y: (f64, f64)) -> SeriesLabe
             .iter()
             .flat_map(|t| t.poses.iter())
             .filter(|p| {
-                let in_x = if left {
-                    p.x_m < x.0 + fx
-                } else {
-                    p.x_m > x.1 - fx
-                };
-                let in_y = if top {
-                    p.y_m > y.1 - fy
-                } else {
-                    p.y_m < y.0 + fy
-                };
+                let in_x = if left { p.x_m < x.0 + fx } else { p.x_m > x.1 - fx };
+                let in_y = if top { p.y_m > y.1 - fy } else { p.y_m < y.0 + fy };
                 in_x && in_y
             })
             .count()
@@ -337,10 +279,7 @@ mod tests {
         let truth = square_path(0.0);
         let dr = square_path(0.3);
         let est = square_path(0.1);
-        let filters = [Series {
-            label: "likelihood-field:100",
-            poses: &est,
-        }];
+        let filters = [Series { label: "likelihood-field:100", poses: &est }];
         let map = box_map();
         plot_trajectories(&with_map, "loop", Some(&map), &truth, &dr, &filters).unwrap();
         plot_trajectories(&without_map, "loop", None, &truth, &dr, &filters).unwrap();
@@ -348,24 +287,12 @@ mod tests {
         let image = load(&with_map);
         assert_eq!(image.dimensions(), SIZE);
         assert!(pixels_of(&image, style::TRUTH).len() > 300, "truth in red");
-        assert!(
-            pixels_of(&image, style::filter_color(0)).len() > 300,
-            "filter in blue"
-        );
-        assert!(
-            pixels_of(&image, style::DEAD_RECKONING).len() > 100,
-            "dead reckoning"
-        );
+        assert!(pixels_of(&image, style::filter_color(0)).len() > 300, "filter in blue");
+        assert!(pixels_of(&image, style::DEAD_RECKONING).len() > 100, "dead reckoning");
         let black_with = pixels_of(&image, style::MAP_OCCUPIED).len();
         let black_without = pixels_of(&load(&without_map), style::MAP_OCCUPIED).len();
-        assert!(
-            black_with > black_without + 1000,
-            "walls drawn black: {black_with} vs {black_without} without map"
-        );
-        assert!(
-            pixels_of(&image, style::MAP_UNKNOWN).len() > 1000,
-            "unknown grey"
-        );
+        assert!(black_with > black_without + 1000, "walls drawn black: {black_with} vs {black_without} without map");
+        assert!(pixels_of(&image, style::MAP_UNKNOWN).len() > 1000, "unknown grey");
     }
 
     #[test]
@@ -379,10 +306,7 @@ mod tests {
         truth[50].x_m = f64::NAN;
         truth[51].y_m = f64::INFINITY;
         let all_nan = vec![Pose2::new(f64::NAN, f64::NAN, 0.0); 3];
-        let filters = [Series {
-            label: "nan",
-            poses: &all_nan,
-        }];
+        let filters = [Series { label: "nan", poses: &all_nan }];
         let nan = dir.path().join("nan.png");
         let empty_map = OccupancyGrid::new(&GridConfig::default());
         plot_trajectories(&nan, "nan", Some(&empty_map), &truth, &[], &filters).unwrap();

@@ -28,13 +28,7 @@ pub fn replay_noise_free(
     start: Pose2,
     t: &Trajectory,
 ) -> (usize, Vec<Pose2>) {
-    let mut c = SimCrawler::new(
-        world.clone(),
-        geometry.clone(),
-        start,
-        SimCrawlerConfig::noise_free(),
-        0,
-    );
+    let mut c = SimCrawler::new(world.clone(), geometry.clone(), start, SimCrawlerConfig::noise_free(), 0);
     let mut path = vec![start];
     for cmd in t.cycle(t.len()) {
         c.execute(cmd);

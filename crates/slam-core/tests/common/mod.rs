@@ -15,11 +15,7 @@ impl Room {
     /// A room of the given inner size whose lower-left inner corner is at (-1, -1).
     pub fn new(width_m: f64, height_m: f64) -> Self {
         let g = CellGeometry::new(0.05);
-        Self {
-            geometry: g,
-            width_cells: (width_m / 0.05) as i32,
-            height_cells: (height_m / 0.05) as i32,
-        }
+        Self { geometry: g, width_cells: (width_m / 0.05) as i32, height_cells: (height_m / 0.05) as i32 }
     }
 }
 
@@ -45,11 +41,7 @@ pub fn read(room: &Room, pose: &Pose2, geometry: &CrawlerGeometry, out: &mut Vec
             let a = s.yaw_rad + m.opening_rad * (k as f64 / 8.0 - 0.5);
             best = best.min(cast_ray(room, s.x_m, s.y_m, a, m.max_range_m));
         }
-        out.push(if best < m.max_range_m {
-            SonarReading::Echo { range_m: best }
-        } else {
-            SonarReading::NoEcho
-        });
+        out.push(if best < m.max_range_m { SonarReading::Echo { range_m: best } } else { SonarReading::NoEcho });
     }
 }
 
