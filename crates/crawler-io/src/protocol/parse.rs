@@ -292,7 +292,7 @@ pub(crate) fn parse_request(raw: &[u8]) -> Result<Request, ParseError> {
                 return Err(line.count("HELLO", n, "1 (the version)"));
             }
             Ok(Request::Hello {
-                version: line.int("HELLO", "version", args[0], 1, 999)? as u16,
+                version: line.int("HELLO", "version", args[0], 0, 999)? as u16,
             })
         }
         "MOVE" => {
