@@ -7,8 +7,8 @@
 
 use crate::framing::{Frame, LineReader};
 use crate::protocol::{
-    ErrorCode, PROTOCOL_VERSION, ParseError, Reply, Request, StatusReport, UnitError, WireMotion,
-    cdeg_to_rad, mm_to_sonar,
+    ErrorCode, PROTOCOL_VERSION, ParseError, Reply, Request, StatusReport, UnitError, WireMotion, cdeg_to_rad,
+    mm_to_sonar,
 };
 use serialport::SerialPort;
 use slam_core::{ImuReading, MotionCommand, SonarReading};
@@ -115,21 +115,14 @@ impl Link for TcpStream {
 
 impl Link for Box<dyn SerialPort> {
     fn set_deadline(&mut self, timeout: Duration) -> io::Result<()> {
-        self.set_timeout(timeout.max(Duration::from_millis(1)))
-            .map_err(io::Error::from)
+        self.set_timeout(timeout.max(Duration::from_millis(1))).map_err(io::Error::from)
     }
 }
 
 #[derive(Clone)]
 enum Endpoint {
-    Tcp {
-        addrs: Vec<SocketAddr>,
-        token: Option<String>,
-    },
-    Serial {
-        path: String,
-        baud: u32,
-    },
+    Tcp { addrs: Vec<SocketAddr>, token: Option<String> },
+    Serial { path: String, baud: u32 },
 }
 
 /// A crawler at the other end of a TCP connection (usually `bridge-py`) or a serial port.
@@ -152,10 +145,8 @@ pub struct RemoteCrawler {
 
 fn is_disconnect(e: &io::Error) -> bool {
     use io::ErrorKind::*;
-    matches!(
-        e.kind(),
-        BrokenPipe | ConnectionReset | ConnectionAborted | UnexpectedEof | NotConnected
-    ) || e.raw_os_error() == Some(5) // EIO: the pty's other side closed
+    matches!(e.kind(), BrokenPipe | ConnectionReset | ConnectionAborted | UnexpectedEof | NotConnected)
+        || e.raw_os_error() == Some(5) // EIO: the pty's other side closed
 }
 
 fn is_timeout(e: &io::Error) -> bool {
@@ -176,9 +167,9 @@ fn open(endpoint: &Endpoint, timeouts: &Timeouts) -> Result<Box<dyn Link>> {
                     Err(e) => last = Some(e),
                 }
             }
-            Err(ClientError::Io(last.unwrap_or_else(|| {
-                io::Error::new(io::ErrorKind::InvalidInput, "no address to connect to")
-            })))
+            Err(ClientError::Io(
+                last.unwrap_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "no address to connect to")),
+            ))
         }
         Endpoint::Serial { path, baud } => {
             let port = serialport::new(path, *baud)
@@ -194,31 +185,15 @@ fn open(endpoint: &Endpoint, timeouts: &Timeouts) -> Result<Box<dyn Link>> {
 impl RemoteCrawler {
     /// Connects over TCP (to `bridge-py` or `crawler-slam emulate --listen`), authenticates with
     /// `token` if given, and performs the handshake.
-    pub fn connect_tcp(
-        addr: impl ToSocketAddrs,
-        token: Option<&str>,
-        timeouts: Timeouts,
-    ) -> Result<RemoteCrawler> {
+    pub fn connect_tcp(addr: impl ToSocketAddrs, token: Option<&str>, timeouts: Timeouts) -> Result<RemoteCrawler> {
         let addrs: Vec<SocketAddr> = addr.to_socket_addrs()?.collect();
-        Self::connect(
-            Endpoint::Tcp {
-                addrs,
-                token: token.map(str::to_string),
-            },
-            timeouts,
-        )
+        Self::connect(Endpoint::Tcp { addrs, token: token.map(str::to_string) }, timeouts)
     }
 
     /// Opens a serial port (8N1, no flow control; a pty from `emulate --pty` works too) and
     /// performs the handshake.
     pub fn connect_serial(path: &str, baud: u32, timeouts: Timeouts) -> Result<RemoteCrawler> {
-        Self::connect(
-            Endpoint::Serial {
-                path: path.to_string(),
-                baud,
-            },
-            timeouts,
-        )
+        Self::connect(Endpoint::Serial { path: path.to_string(), baud }, timeouts)
     }
 
     fn connect(endpoint: Endpoint, timeouts: Timeouts) -> Result<RemoteCrawler> {
@@ -241,36 +216,23 @@ impl RemoteCrawler {
     }
 
     fn handshake(&mut self) -> Result<()> {
-        if let Endpoint::Tcp {
-            token: Some(token), ..
-        } = &self.endpoint
-        {
-            let req = Request::Auth {
-                token: token.clone(),
-            };
+        if let Endpoint::Tcp { token: Some(token), .. } = &self.endpoint {
+            let req = Request::Auth { token: token.clone() };
             match self.exchange(&req, self.timeouts.reply) {
                 Ok(Reply::Auth) => {}
                 Ok(Reply::Error { code, text }) => {
-                    return Err(ClientError::Handshake(format!(
-                        "the bridge refused AUTH: ERR {code} {text}"
-                    )));
+                    return Err(ClientError::Handshake(format!("the bridge refused AUTH: ERR {code} {text}")));
                 }
                 Ok(other) => {
-                    return Err(ClientError::Handshake(format!(
-                        "expected `OK auth`, got `{other}`"
-                    )));
+                    return Err(ClientError::Handshake(format!("expected `OK auth`, got `{other}`")));
                 }
                 Err(ClientError::Timeout { .. }) => {
-                    return Err(ClientError::Handshake(
-                        "no answer to AUTH (is this the bridge?)".into(),
-                    ));
+                    return Err(ClientError::Handshake("no answer to AUTH (is this the bridge?)".into()));
                 }
                 Err(e) => return Err(e),
             }
         }
-        let req = Request::Hello {
-            version: PROTOCOL_VERSION,
-        };
+        let req = Request::Hello { version: PROTOCOL_VERSION };
         match self.exchange(&req, self.timeouts.reply)? {
             Reply::Hello { version, firmware } if (1..=PROTOCOL_VERSION).contains(&version) => {
                 self.version = version;
@@ -280,12 +242,10 @@ impl RemoteCrawler {
             Reply::Hello { version, .. } => Err(ClientError::Handshake(format!(
                 "the crawler chose version {version}, this client speaks 1..={PROTOCOL_VERSION}"
             ))),
-            Reply::Error { code, text } => Err(ClientError::Handshake(format!(
-                "HELLO {PROTOCOL_VERSION} was answered ERR {code} {text}"
-            ))),
-            other => Err(ClientError::Handshake(format!(
-                "expected `OK HELLO`, got `{other}`"
-            ))),
+            Reply::Error { code, text } => {
+                Err(ClientError::Handshake(format!("HELLO {PROTOCOL_VERSION} was answered ERR {code} {text}")))
+            }
+            other => Err(ClientError::Handshake(format!("expected `OK HELLO`, got `{other}`"))),
         }
     }
 
@@ -341,12 +301,7 @@ impl RemoteCrawler {
             Reply::Blocked { executed, .. } => (executed, true),
             other => return Err(self.unexpected(&req, &other)),
         };
-        Ok(MoveReply {
-            seq,
-            requested: motion.to_command(),
-            executed: executed.to_command(),
-            collided,
-        })
+        Ok(MoveReply { seq, requested: motion.to_command(), executed: executed.to_command(), collided })
     }
 
     /// Reads every sonar once, in mount order (metres; no echo as [`SonarReading::NoEcho`]).
@@ -360,9 +315,7 @@ impl RemoteCrawler {
     /// Reads the absolute yaw (radians in [-pi, pi), the IMU's own frame).
     pub fn read_imu(&mut self) -> Result<ImuReading> {
         match self.request(&Request::Imu, self.timeouts.reply)? {
-            Reply::Imu { yaw_cdeg } => Ok(ImuReading::AbsoluteYaw {
-                yaw_rad: cdeg_to_rad(yaw_cdeg),
-            }),
+            Reply::Imu { yaw_cdeg } => Ok(ImuReading::AbsoluteYaw { yaw_rad: cdeg_to_rad(yaw_cdeg) }),
             other => Err(self.unexpected(&Request::Imu, &other)),
         }
     }
@@ -370,9 +323,7 @@ impl RemoteCrawler {
     /// Reads the change of yaw over the last move (radians).
     pub fn read_imu_delta(&mut self) -> Result<ImuReading> {
         match self.request(&Request::ImuDelta, self.timeouts.reply)? {
-            Reply::ImuDelta { dyaw_cdeg } => Ok(ImuReading::DeltaYaw {
-                dyaw_rad: cdeg_to_rad(dyaw_cdeg),
-            }),
+            Reply::ImuDelta { dyaw_cdeg } => Ok(ImuReading::DeltaYaw { dyaw_rad: cdeg_to_rad(dyaw_cdeg) }),
             other => Err(self.unexpected(&Request::ImuDelta, &other)),
         }
     }
@@ -401,10 +352,7 @@ impl RemoteCrawler {
     }
 
     fn unexpected(&self, req: &Request, reply: &Reply) -> ClientError {
-        ClientError::UnexpectedReply {
-            request: req.to_string(),
-            reply: reply.to_string(),
-        }
+        ClientError::UnexpectedReply { request: req.to_string(), reply: reply.to_string() }
     }
 
     /// One request with retries on timeout and `ERR 5`; `ERR` replies become
@@ -413,24 +361,14 @@ impl RemoteCrawler {
         let mut attempt = 0;
         loop {
             let result = self.exchange(req, timeout);
-            let retry = match &result {
-                Err(ClientError::Timeout { .. }) => true,
-                Ok(Reply::Error {
-                    code: ErrorCode::Timeout,
-                    ..
-                }) => true,
-                _ => false,
-            };
+            let retry =
+                matches!(&result, Err(ClientError::Timeout { .. }) | Ok(Reply::Error { code: ErrorCode::Timeout, .. }));
             if retry && attempt < self.timeouts.retries {
                 attempt += 1;
                 continue;
             }
             return match result? {
-                Reply::Error { code, text } => Err(ClientError::Remote {
-                    request: req.to_string(),
-                    code,
-                    text,
-                }),
+                Reply::Error { code, text } => Err(ClientError::Remote { request: req.to_string(), code, text }),
                 reply => Ok(reply),
             };
         }
@@ -447,10 +385,7 @@ impl RemoteCrawler {
                 ClientError::Disconnected(format!("writing `{req}`: {e}"))
             } else if is_timeout(&e) {
                 self.stale = true;
-                ClientError::Timeout {
-                    request: req.to_string(),
-                    timeout,
-                }
+                ClientError::Timeout { request: req.to_string(), timeout }
             } else {
                 ClientError::Io(e)
             });
@@ -480,10 +415,7 @@ impl RemoteCrawler {
             let now = Instant::now();
             if now >= deadline {
                 self.stale = true;
-                return Err(ClientError::Timeout {
-                    request: req.to_string(),
-                    timeout,
-                });
+                return Err(ClientError::Timeout { request: req.to_string(), timeout });
             }
             self.link.set_deadline(deadline - now)?;
             let mut buf = [0u8; 256];
@@ -496,9 +428,7 @@ impl RemoteCrawler {
                 Ok(n) => self.reader.push(&buf[..n]),
                 Err(e) if is_timeout(&e) || e.kind() == io::ErrorKind::Interrupted => {}
                 Err(e) if is_disconnect(&e) => {
-                    return Err(ClientError::Disconnected(format!(
-                        "waiting for the reply to `{req}`: {e}"
-                    )));
+                    return Err(ClientError::Disconnected(format!("waiting for the reply to `{req}`: {e}")));
                 }
                 Err(e) => return Err(ClientError::Io(e)),
             }
@@ -514,9 +444,7 @@ impl RemoteCrawler {
             self.link.set_deadline(deadline - Instant::now())?;
             match self.link.read(&mut buf) {
                 Ok(0) => {
-                    return Err(ClientError::Disconnected(
-                        "connection closed after a timeout".into(),
-                    ));
+                    return Err(ClientError::Disconnected("connection closed after a timeout".into()));
                 }
                 Ok(_) => {}
                 Err(e) if is_timeout(&e) || e.kind() == io::ErrorKind::Interrupted => break,
@@ -535,11 +463,9 @@ impl std::fmt::Debug for Endpoint {
     /// Never prints the token.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Endpoint::Tcp { addrs, token } => write!(
-                f,
-                "tcp {addrs:?}{}",
-                if token.is_some() { " (with token)" } else { "" }
-            ),
+            Endpoint::Tcp { addrs, token } => {
+                write!(f, "tcp {addrs:?}{}", if token.is_some() { " (with token)" } else { "" })
+            }
             Endpoint::Serial { path, baud } => write!(f, "serial {path} at {baud} baud"),
         }
     }

@@ -5,8 +5,8 @@
 //! again), and `ERR` replies for malformed lines. [`crate::serve`] puts it on TCP or a pty.
 
 use crate::protocol::{
-    ErrorCode, MAX_FIRMWARE_NAME, MAX_SONARS, PROTOCOL_VERSION, Reply, Request, StatusReport,
-    WireMotion, rad_to_cdeg, sonar_to_mm,
+    ErrorCode, MAX_FIRMWARE_NAME, MAX_SONARS, PROTOCOL_VERSION, Reply, Request, StatusReport, WireMotion, rad_to_cdeg,
+    sonar_to_mm,
 };
 use slam_core::{MotionCommand, SonarReading};
 use std::time::Instant;
@@ -43,22 +43,12 @@ impl<R: EmulatedRobot> Emulator<R> {
     /// An emulator named `firmware` (reported in `OK HELLO`; spaces and bytes outside
     /// printable ASCII become `_`, cut at 32 bytes, `emulator` if empty).
     pub fn new(robot: R, firmware: &str) -> Self {
-        let mut name: String = firmware
-            .chars()
-            .map(|c| if ('!'..='~').contains(&c) { c } else { '_' })
-            .take(MAX_FIRMWARE_NAME)
-            .collect();
+        let mut name: String =
+            firmware.chars().map(|c| if ('!'..='~').contains(&c) { c } else { '_' }).take(MAX_FIRMWARE_NAME).collect();
         if name.is_empty() {
             name = "emulator".into();
         }
-        Self {
-            robot,
-            firmware: name,
-            handshaken: false,
-            last_move: None,
-            steps: 0,
-            booted: Instant::now(),
-        }
+        Self { robot, firmware: name, handshaken: false, last_move: None, steps: 0, booted: Instant::now() }
     }
 
     /// The robot.
@@ -113,35 +103,25 @@ impl<R: EmulatedRobot> Emulator<R> {
                     return Reply::error(ErrorCode::UnsupportedVersion, "unsupported version");
                 }
                 self.handshaken = true;
-                Reply::Hello {
-                    version: (*version).min(PROTOCOL_VERSION),
-                    firmware: self.firmware.clone(),
-                }
+                Reply::Hello { version: (*version).min(PROTOCOL_VERSION), firmware: self.firmware.clone() }
             }
             Request::Ping => Reply::Pong,
             Request::Auth { .. } => Reply::error(
                 ErrorCode::UnknownCommand,
                 "unknown command AUTH (the bridge handles AUTH, the firmware does not)",
             ),
-            _ if !self.handshaken => {
-                Reply::error(ErrorCode::NoHandshake, "no handshake: send HELLO 1 first")
-            }
+            _ if !self.handshaken => Reply::error(ErrorCode::NoHandshake, "no handshake: send HELLO 1 first"),
             Request::Move { seq, motion } => self.handle_move(*seq, *motion),
             Request::Sonar => {
-                let mut ranges_mm: Vec<Option<u16>> =
-                    self.robot.sonars().iter().map(sonar_to_mm).collect();
+                let mut ranges_mm: Vec<Option<u16>> = self.robot.sonars().iter().map(sonar_to_mm).collect();
                 if ranges_mm.is_empty() {
                     return Reply::error(ErrorCode::Sensor, "sensor failure: no sonar");
                 }
                 ranges_mm.truncate(MAX_SONARS);
                 Reply::Sonar { ranges_mm }
             }
-            Request::Imu => Reply::Imu {
-                yaw_cdeg: rad_to_cdeg(self.robot.imu_absolute()),
-            },
-            Request::ImuDelta => Reply::ImuDelta {
-                dyaw_cdeg: rad_to_cdeg(self.robot.imu_delta()),
-            },
+            Request::Imu => Reply::Imu { yaw_cdeg: rad_to_cdeg(self.robot.imu_absolute()) },
+            Request::ImuDelta => Reply::ImuDelta { dyaw_cdeg: rad_to_cdeg(self.robot.imu_delta()) },
             Request::Status => Reply::Status(StatusReport {
                 battery_mv: self.robot.battery_mv(),
                 uptime_s: self.booted.elapsed().as_secs().min(u64::from(u32::MAX)) as u32,
@@ -167,11 +147,7 @@ impl<R: EmulatedRobot> Emulator<R> {
         let (executed, collided) = self.robot.execute(motion.to_command());
         let executed = WireMotion::from_command_clamped(&executed);
         self.steps = self.steps.wrapping_add(1);
-        let reply = if collided {
-            Reply::Blocked { seq, executed }
-        } else {
-            Reply::Moved { seq, executed }
-        };
+        let reply = if collided { Reply::Blocked { seq, executed } } else { Reply::Moved { seq, executed } };
         self.last_move = Some((seq, motion, reply.clone()));
         reply
     }
@@ -194,11 +170,7 @@ mod tests {
             self.moves += 1;
             self.yaw += cmd.dyaw_rad;
             self.last_dyaw = cmd.dyaw_rad;
-            if cmd.dx_m > 0.1 {
-                (MotionCommand::new(0.1, cmd.dy_m, 0.0), true)
-            } else {
-                (cmd, false)
-            }
+            if cmd.dx_m > 0.1 { (MotionCommand::new(0.1, cmd.dy_m, 0.0), true) } else { (cmd, false) }
         }
         fn sonars(&mut self) -> Vec<SonarReading> {
             vec![

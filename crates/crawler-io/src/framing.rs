@@ -31,12 +31,7 @@ impl Default for LineReader {
 impl LineReader {
     /// A reader for lines of at most `max` bytes including the newline.
     pub fn new(max: usize) -> Self {
-        Self {
-            max: max.max(1),
-            buf: Vec::with_capacity(max),
-            discarding: false,
-            frames: VecDeque::new(),
-        }
+        Self { max: max.max(1), buf: Vec::with_capacity(max), discarding: false, frames: VecDeque::new() }
     }
 
     /// Adds received bytes.

@@ -16,11 +16,7 @@ use std::time::Duration;
 const POLL: Duration = Duration::from_millis(50);
 
 /// Feeds received bytes through the emulator and returns the bytes to send back.
-fn answer<R: EmulatedRobot>(
-    reader: &mut LineReader,
-    emulator: &mut Emulator<R>,
-    data: &[u8],
-) -> Vec<u8> {
+fn answer<R: EmulatedRobot>(reader: &mut LineReader, emulator: &mut Emulator<R>, data: &[u8]) -> Vec<u8> {
     reader.push(data);
     let mut out = Vec::new();
     while let Some(frame) = reader.next_frame() {
@@ -31,15 +27,38 @@ fn answer<R: EmulatedRobot>(
                 }
             }
             Frame::TooLong => {
-                out.extend_from_slice(
-                    Reply::error(ErrorCode::LineTooLong, "line too long")
-                        .to_line()
-                        .as_bytes(),
-                );
+                out.extend_from_slice(Reply::error(ErrorCode::LineTooLong, "line too long").to_line().as_bytes());
             }
         }
     }
     out
+}
+
+/// Reads what the client has sent without waiting and answers it; false if it hung up.
+fn client_alive<R: EmulatedRobot>(stream: &mut TcpStream, reader: &mut LineReader, emulator: &mut Emulator<R>) -> bool {
+    if stream.set_nonblocking(true).is_err() {
+        return false;
+    }
+    let mut buf = [0u8; 512];
+    let alive = loop {
+        match stream.read(&mut buf) {
+            Ok(0) => break false,
+            Ok(n) => {
+                let out = answer(reader, emulator, &buf[..n]);
+                let _ = stream.set_nonblocking(false);
+                if !out.is_empty() && stream.write_all(&out).is_err() {
+                    break false;
+                }
+                if stream.set_nonblocking(true).is_err() {
+                    break false;
+                }
+            }
+            Err(e) if e.kind() == io::ErrorKind::WouldBlock => break true,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(_) => break false,
+        }
+    };
+    alive && stream.set_nonblocking(false).is_ok()
 }
 
 /// Serves `emulator` on `listener` until `stop` is set, one client at a time: a second client
@@ -57,6 +76,12 @@ pub fn serve_tcp<R: EmulatedRobot>(
     while !stop.load(Ordering::Relaxed) {
         match listener.accept() {
             Ok((stream, _)) => {
+                // A client that hung up just before this one connected is gone, not busy.
+                if let Some((old, reader)) = client.as_mut()
+                    && !client_alive(old, reader, emulator)
+                {
+                    client = None;
+                }
                 if client.is_some() {
                     let mut s = stream;
                     let _ = s.set_nonblocking(false);
@@ -86,9 +111,7 @@ pub fn serve_tcp<R: EmulatedRobot>(
                 let out = answer(reader, emulator, &buf[..n]);
                 !out.is_empty() && stream.write_all(&out).is_err()
             }
-            Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) => {
-                false
-            }
+            Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) => false,
             Err(e) if e.kind() == io::ErrorKind::Interrupted => false,
             Err(_) => true,
         };
@@ -120,39 +143,37 @@ pub fn serve_pty<R: EmulatedRobot + Send + 'static>(
     let path = nix::unistd::ttyname(&pty.slave).map_err(io::Error::from)?;
     let slave = pty.slave;
     let mut master = std::fs::File::from(pty.master);
-    let handle = std::thread::Builder::new()
-        .name("crawler-pty".into())
-        .spawn(move || {
-            let _keep_open = slave;
-            let mut reader = LineReader::default();
-            let mut buf = [0u8; 512];
-            while !stop.load(Ordering::Relaxed) {
-                let ready = {
-                    let mut fds = [PollFd::new(master.as_fd(), PollFlags::POLLIN)];
-                    match poll(&mut fds, PollTimeout::from(POLL.as_millis() as u16)) {
-                        Ok(n) => n > 0,
-                        Err(nix::errno::Errno::EINTR) => false,
-                        Err(e) => return Err(io::Error::from(e)),
-                    }
-                };
-                if !ready {
-                    continue;
+    let handle = std::thread::Builder::new().name("crawler-pty".into()).spawn(move || {
+        let _keep_open = slave;
+        let mut reader = LineReader::default();
+        let mut buf = [0u8; 512];
+        while !stop.load(Ordering::Relaxed) {
+            let ready = {
+                let mut fds = [PollFd::new(master.as_fd(), PollFlags::POLLIN)];
+                match poll(&mut fds, PollTimeout::from(POLL.as_millis() as u16)) {
+                    Ok(n) => n > 0,
+                    Err(nix::errno::Errno::EINTR) => false,
+                    Err(e) => return Err(io::Error::from(e)),
                 }
-                match master.read(&mut buf) {
-                    Ok(0) => std::thread::sleep(POLL),
-                    Ok(n) => {
-                        let out = answer(&mut reader, &mut emulator, &buf[..n]);
-                        if !out.is_empty() {
-                            master.write_all(&out)?;
-                        }
-                    }
-                    Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                    // EIO: no process has the slave open (cannot happen while we hold it).
-                    Err(e) if e.raw_os_error() == Some(5) => std::thread::sleep(POLL),
-                    Err(e) => return Err(e),
-                }
+            };
+            if !ready {
+                continue;
             }
-            Ok(emulator)
-        })?;
+            match master.read(&mut buf) {
+                Ok(0) => std::thread::sleep(POLL),
+                Ok(n) => {
+                    let out = answer(&mut reader, &mut emulator, &buf[..n]);
+                    if !out.is_empty() {
+                        master.write_all(&out)?;
+                    }
+                }
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                // EIO: no process has the slave open (cannot happen while we hold it).
+                Err(e) if e.raw_os_error() == Some(5) => std::thread::sleep(POLL),
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(emulator)
+    })?;
     Ok((path, handle))
 }

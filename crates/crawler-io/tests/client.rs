@@ -4,7 +4,7 @@
 mod common;
 
 use common::Corridor;
-use crawler_io::{ClientError, ErrorCode, Emulator, RemoteCrawler, Timeouts, serve_pty, serve_tcp};
+use crawler_io::{ClientError, Emulator, ErrorCode, RemoteCrawler, Timeouts, serve_pty, serve_tcp};
 use slam_core::{ImuReading, MotionCommand, SonarReading};
 use std::io::{BufRead, BufReader, Write};
 use std::net::TcpListener;
@@ -63,10 +63,7 @@ fn drive(c: &mut RemoteCrawler) {
     assert_eq!(st.battery_mv, Some(7400));
     assert_eq!(st.last_seq, Some(r.seq));
     assert!(c.ping().unwrap() < Duration::from_secs(1));
-    assert!(matches!(
-        c.move_by(&MotionCommand::new(2.0, 0.0, 0.0)),
-        Err(ClientError::InvalidCommand(_))
-    ));
+    assert!(matches!(c.move_by(&MotionCommand::new(2.0, 0.0, 0.0)), Err(ClientError::InvalidCommand(_))));
 }
 
 #[test]
@@ -189,10 +186,7 @@ fn disconnect_mid_session_is_reported_as_disconnected() {
     }
     assert_eq!(c.pending_move().map(|m| m.0), Some(42));
     // Later requests fail the same way instead of hanging.
-    assert!(matches!(
-        c.read_imu(),
-        Err(ClientError::Disconnected(_) | ClientError::Io(_))
-    ));
+    assert!(matches!(c.read_imu(), Err(ClientError::Disconnected(_) | ClientError::Io(_))));
 }
 
 #[test]
@@ -264,10 +258,7 @@ fn token_handshake_with_a_bridge_like_server() {
         other => panic!("{other:?}"),
     }
     // Without a token the bridge takes HELLO for a wrong AUTH.
-    assert!(matches!(
-        RemoteCrawler::connect_tcp(addr, None, fast()),
-        Err(ClientError::Handshake(_))
-    ));
+    assert!(matches!(RemoteCrawler::connect_tcp(addr, None, fast()), Err(ClientError::Handshake(_))));
 }
 
 #[test]

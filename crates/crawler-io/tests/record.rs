@@ -28,10 +28,7 @@ fn step(k: u64) -> StepRecord {
             SonarReading::Echo { range_m: 1.0 / 3.0 },
             SonarReading::Echo { range_m: 2.0 },
         ],
-        imu: vec![
-            ImuReading::AbsoluteYaw { yaw_rad: 0.1 * f },
-            ImuReading::DeltaYaw { dyaw_rad: -0.01 },
-        ],
+        imu: vec![ImuReading::AbsoluteYaw { yaw_rad: 0.1 * f }, ImuReading::DeltaYaw { dyaw_rad: -0.01 }],
         truth: Some(Pose2::new(0.05 * f, 0.0, if k == 2 { f64::NAN } else { 0.01 * f })),
     }
 }

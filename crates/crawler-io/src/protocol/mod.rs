@@ -10,10 +10,7 @@ mod parse;
 mod units;
 
 pub use parse::{ParseError, escape_bytes};
-pub use units::{
-    UnitError, cdeg_to_rad, mm_to_sonar, rad_to_cdeg, round_half_away, sonar_to_mm,
-    wrap_cdeg,
-};
+pub use units::{UnitError, cdeg_to_rad, mm_to_sonar, rad_to_cdeg, round_half_away, sonar_to_mm, wrap_cdeg};
 
 use std::fmt;
 
@@ -61,7 +58,7 @@ pub struct StatusReport {
 pub enum Request {
     /// `HELLO <version>`: the handshake, with the highest version the client speaks.
     Hello {
-        /// Highest protocol version the client speaks (1..=999).
+        /// Highest protocol version the client speaks (0..=999; 0 is never supported).
         version: u16,
     },
     /// `AUTH <token>`: the bridge's optional handshake; never reaches the firmware.
@@ -293,14 +290,9 @@ impl fmt::Display for Reply {
             }
             Reply::Imu { yaw_cdeg } => write!(f, "OK IMU {yaw_cdeg}"),
             Reply::ImuDelta { dyaw_cdeg } => write!(f, "OK IMU DELTA {dyaw_cdeg}"),
-            Reply::Status(s) => write!(
-                f,
-                "OK STATUS {} {} {} {}",
-                opt(&s.battery_mv),
-                s.uptime_s,
-                s.steps,
-                opt(&s.last_seq)
-            ),
+            Reply::Status(s) => {
+                write!(f, "OK STATUS {} {} {} {}", opt(&s.battery_mv), s.uptime_s, s.steps, opt(&s.last_seq))
+            }
             Reply::Error { code, text } if text.is_empty() => write!(f, "ERR {code}"),
             Reply::Error { code, text } => write!(f, "ERR {code} {text}"),
         }
@@ -340,11 +332,7 @@ impl Reply {
     /// [`MAX_LINE_BYTES`], and whose bytes outside printable ASCII are replaced by `?`.
     pub fn error(code: ErrorCode, text: &str) -> Reply {
         let room = MAX_LINE_BYTES - 1 - format!("ERR {code} ").len();
-        let text: String = text
-            .chars()
-            .map(|c| if (' '..='~').contains(&c) { c } else { '?' })
-            .take(room)
-            .collect();
+        let text: String = text.chars().map(|c| if (' '..='~').contains(&c) { c } else { '?' }).take(room).collect();
         Reply::Error { code, text }
     }
 

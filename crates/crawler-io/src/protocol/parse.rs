@@ -2,8 +2,8 @@
 //! upper-case command words, decimal integers; never panics (fuzzed).
 
 use super::{
-    ErrorCode, MAX_FIRMWARE_NAME, MAX_LINE_BYTES, MAX_ROTATION_CDEG, MAX_SONARS,
-    MAX_TRANSLATION_MM, Reply, Request, StatusReport, WireMotion,
+    ErrorCode, MAX_FIRMWARE_NAME, MAX_LINE_BYTES, MAX_ROTATION_CDEG, MAX_SONARS, MAX_TRANSLATION_MM, Reply, Request,
+    StatusReport, WireMotion,
 };
 
 /// How much of an offending line an error message shows, in input bytes.
@@ -40,7 +40,9 @@ pub enum ParseError {
         expected: &'static str,
     },
     /// Two spaces in a row, or a leading or trailing space.
-    #[error("empty field {index} (two spaces in a row, or a leading/trailing space) in {line}: expected words separated by single spaces")]
+    #[error(
+        "empty field {index} (two spaces in a row, or a leading/trailing space) in {line}: expected words separated by single spaces"
+    )]
     EmptyField {
         /// 0-based field index.
         index: usize,
@@ -98,9 +100,7 @@ impl ParseError {
             ParseError::TooLong { .. } => ErrorCode::LineTooLong,
             ParseError::BadByte { .. } => ErrorCode::BadBytes,
             ParseError::Unknown { .. } => ErrorCode::UnknownCommand,
-            ParseError::BadField {
-                out_of_range: true, ..
-            } => ErrorCode::OutOfRange,
+            ParseError::BadField { out_of_range: true, .. } => ErrorCode::OutOfRange,
             _ => ErrorCode::BadArguments,
         }
     }
@@ -109,11 +109,7 @@ impl ParseError {
 /// Quotes and escapes bytes for an error message (`\n`, `\xff`, ...), cut after 96 bytes.
 pub fn escape_bytes(bytes: &[u8]) -> String {
     let shown = &bytes[..bytes.len().min(SHOWN_BYTES)];
-    let more = if bytes.len() > SHOWN_BYTES {
-        format!("... ({} bytes)", bytes.len())
-    } else {
-        String::new()
-    };
+    let more = if bytes.len() > SHOWN_BYTES { format!("... ({} bytes)", bytes.len()) } else { String::new() };
     format!("\"{}\"{more}", shown.escape_ascii())
 }
 
@@ -126,11 +122,7 @@ fn checked<'a>(raw: &'a [u8], expected: &'static str) -> Result<Line<'a>, ParseE
     let body = body.strip_suffix(b"\r").unwrap_or(body);
     let len = if terminated { raw.len() } else { raw.len() + 1 };
     if len > MAX_LINE_BYTES {
-        return Err(ParseError::TooLong {
-            len,
-            max: MAX_LINE_BYTES,
-            line: escape_bytes(raw),
-        });
+        return Err(ParseError::TooLong { len, max: MAX_LINE_BYTES, line: escape_bytes(raw) });
     }
     if let Some(offset) = body.iter().position(|b| !(0x20..=0x7e).contains(b)) {
         return Err(ParseError::BadByte {
@@ -154,10 +146,7 @@ fn checked<'a>(raw: &'a [u8], expected: &'static str) -> Result<Line<'a>, ParseE
 fn words<'a>(line: Line<'a>) -> Result<Vec<&'a str>, ParseError> {
     let words: Vec<&str> = line.text.split(' ').collect();
     if let Some(index) = words.iter().position(|w| w.is_empty()) {
-        return Err(ParseError::EmptyField {
-            index,
-            line: line.shown(),
-        });
+        return Err(ParseError::EmptyField { index, line: line.shown() });
     }
     Ok(words)
 }
@@ -175,12 +164,7 @@ impl Line<'_> {
     }
 
     fn count(&self, command: &'static str, got: usize, expected: &'static str) -> ParseError {
-        ParseError::FieldCount {
-            command,
-            got,
-            expected,
-            line: self.shown(),
-        }
+        ParseError::FieldCount { command, got, expected, line: self.shown() }
     }
 
     fn field(
@@ -212,13 +196,7 @@ impl Line<'_> {
     ) -> Result<i64, ParseError> {
         let digits = word.strip_prefix('-').unwrap_or(word);
         if digits.is_empty() || digits.len() > 10 || !digits.bytes().all(|b| b.is_ascii_digit()) {
-            return Err(self.field(
-                command,
-                field,
-                word,
-                format!("a decimal integer in {min}..={max}"),
-                false,
-            ));
+            return Err(self.field(command, field, word, format!("a decimal integer in {min}..={max}"), false));
         }
         let mut v: i64 = 0;
         for b in digits.bytes() {
@@ -228,13 +206,7 @@ impl Line<'_> {
             v = -v;
         }
         if v < min || v > max {
-            return Err(self.field(
-                command,
-                field,
-                word,
-                format!("an integer in {min}..={max}"),
-                true,
-            ));
+            return Err(self.field(command, field, word, format!("an integer in {min}..={max}"), true));
         }
         Ok(v)
     }
@@ -248,11 +220,7 @@ impl Line<'_> {
         min: i64,
         max: i64,
     ) -> Result<Option<i64>, ParseError> {
-        if word == "-" {
-            Ok(None)
-        } else {
-            self.int(command, field, word, min, max).map(Some)
-        }
+        if word == "-" { Ok(None) } else { self.int(command, field, word, min, max).map(Some) }
     }
 
     fn motion(&self, command: &'static str, w: &[&str]) -> Result<(u16, WireMotion), ParseError> {
@@ -279,9 +247,7 @@ pub(crate) fn parse_request(raw: &[u8]) -> Result<Request, ParseError> {
         if token.is_empty() {
             return Err(line.count("AUTH", 0, "1 (the token)"));
         }
-        return Ok(Request::Auth {
-            token: token.to_string(),
-        });
+        return Ok(Request::Auth { token: token.to_string() });
     }
     let w = words(line)?;
     let args = &w[1..];
@@ -291,9 +257,7 @@ pub(crate) fn parse_request(raw: &[u8]) -> Result<Request, ParseError> {
             if n != 1 {
                 return Err(line.count("HELLO", n, "1 (the version)"));
             }
-            Ok(Request::Hello {
-                version: line.int("HELLO", "version", args[0], 0, 999)? as u16,
-            })
+            Ok(Request::Hello { version: line.int("HELLO", "version", args[0], 0, 999)? as u16 })
         }
         "MOVE" => {
             if n != 4 {
@@ -306,13 +270,7 @@ pub(crate) fn parse_request(raw: &[u8]) -> Result<Request, ParseError> {
         "SONAR" => Err(line.count("SONAR", n, "none")),
         "IMU" if n == 0 => Ok(Request::Imu),
         "IMU" if n == 1 && args[0] == "DELTA" => Ok(Request::ImuDelta),
-        "IMU" if n == 1 => Err(line.field(
-            "IMU",
-            "mode",
-            args[0],
-            "`DELTA` or nothing".into(),
-            false,
-        )),
+        "IMU" if n == 1 => Err(line.field("IMU", "mode", args[0], "`DELTA` or nothing".into(), false)),
         "IMU" => Err(line.count("IMU", n, "none or 1 (`DELTA`)")),
         "STATUS" if n == 0 => Ok(Request::Status),
         "STATUS" => Err(line.count("STATUS", n, "none")),
@@ -376,10 +334,7 @@ fn parse_ok(w: &[&str], line: Line<'_>) -> Result<Reply, ParseError> {
                     false,
                 ));
             }
-            Ok(Reply::Hello {
-                version,
-                firmware: args[2].to_string(),
-            })
+            Ok(Reply::Hello { version, firmware: args[2].to_string() })
         }
         "auth" if n == 0 => Ok(Reply::Auth),
         "auth" => Err(line.count("OK auth", n, "none")),
@@ -398,20 +353,13 @@ fn parse_ok(w: &[&str], line: Line<'_>) -> Result<Reply, ParseError> {
             }
             let ranges_mm = args
                 .iter()
-                .map(|a| {
-                    line.opt_int("OK SONAR", "range_mm", a, 0, i64::from(u16::MAX))
-                        .map(|v| v.map(|v| v as u16))
-                })
+                .map(|a| line.opt_int("OK SONAR", "range_mm", a, 0, i64::from(u16::MAX)).map(|v| v.map(|v| v as u16)))
                 .collect::<Result<_, _>>()?;
             Ok(Reply::Sonar { ranges_mm })
         }
         "IMU" => match args {
-            [v] => Ok(Reply::Imu {
-                yaw_cdeg: line.int("OK IMU", "yaw_cdeg", v, -r, r)? as i32,
-            }),
-            ["DELTA", v] => Ok(Reply::ImuDelta {
-                dyaw_cdeg: line.int("OK IMU DELTA", "dyaw_cdeg", v, -r, r)? as i32,
-            }),
+            [v] => Ok(Reply::Imu { yaw_cdeg: line.int("OK IMU", "yaw_cdeg", v, -r, r)? as i32 }),
+            ["DELTA", v] => Ok(Reply::ImuDelta { dyaw_cdeg: line.int("OK IMU DELTA", "dyaw_cdeg", v, -r, r)? as i32 }),
             _ => Err(line.count("OK IMU", n, "1 (yaw_cdeg) or `DELTA dyaw_cdeg`")),
         },
         "STATUS" => {
@@ -420,14 +368,10 @@ fn parse_ok(w: &[&str], line: Line<'_>) -> Result<Reply, ParseError> {
             }
             let u32max = i64::from(u32::MAX);
             Ok(Reply::Status(StatusReport {
-                battery_mv: line
-                    .opt_int("OK STATUS", "battery_mv", args[0], 0, u32max)?
-                    .map(|v| v as u32),
+                battery_mv: line.opt_int("OK STATUS", "battery_mv", args[0], 0, u32max)?.map(|v| v as u32),
                 uptime_s: line.int("OK STATUS", "uptime_s", args[1], 0, u32max)? as u32,
                 steps: line.int("OK STATUS", "steps", args[2], 0, u32max)? as u32,
-                last_seq: line
-                    .opt_int("OK STATUS", "last_seq", args[3], 0, i64::from(u16::MAX))?
-                    .map(|v| v as u16),
+                last_seq: line.opt_int("OK STATUS", "last_seq", args[3], 0, i64::from(u16::MAX))?.map(|v| v as u16),
             }))
         }
         word => Err(ParseError::Unknown {
@@ -443,28 +387,15 @@ fn parse_err(rest: &str, line: Line<'_>) -> Result<Reply, ParseError> {
     // `ERR <code>` or `ERR <code> <text>`; the text is verbatim (any printable bytes).
     let (code_word, text) = rest.split_once(' ').unwrap_or((rest, ""));
     let Some(code) = ErrorCode::from_wire(code_word) else {
-        return Err(line.field(
-            "ERR",
-            "code",
-            code_word,
-            "a number 0..=999 or `busy`".into(),
-            false,
-        ));
+        return Err(line.field("ERR", "code", code_word, "a number 0..=999 or `busy`".into(), false));
     };
     if code == ErrorCode::Blocked {
         let args = words(Line { raw: line.raw, text })?;
         if args.len() != 5 || args[0] != "blocked" {
-            return Err(line.count(
-                "ERR 20",
-                args.len(),
-                "5 (`blocked` seq dx_mm dy_mm dyaw_cdeg)",
-            ));
+            return Err(line.count("ERR 20", args.len(), "5 (`blocked` seq dx_mm dy_mm dyaw_cdeg)"));
         }
         let (seq, executed) = line.motion("ERR 20 blocked", &args[1..])?;
         return Ok(Reply::Blocked { seq, executed });
     }
-    Ok(Reply::Error {
-        code,
-        text: text.to_string(),
-    })
+    Ok(Reply::Error { code, text: text.to_string() })
 }

@@ -27,13 +27,7 @@ fn request() -> impl Strategy<Value = Request> {
 }
 
 fn error_code() -> impl Strategy<Value = ErrorCode> {
-    (0u16..=1000).prop_map(|n| {
-        if n == 1000 {
-            ErrorCode::Busy
-        } else {
-            ErrorCode::from_wire(&n.to_string()).unwrap()
-        }
-    })
+    (0u16..=1000).prop_map(|n| if n == 1000 { ErrorCode::Busy } else { ErrorCode::from_wire(&n.to_string()).unwrap() })
 }
 
 fn reply() -> impl Strategy<Value = Reply> {
@@ -46,20 +40,15 @@ fn reply() -> impl Strategy<Value = Reply> {
         proptest::collection::vec(proptest::option::of(any::<u16>()), 1..=MAX_SONARS)
             .prop_map(|ranges_mm| Reply::Sonar { ranges_mm }),
         (-MAX_ROTATION_CDEG..=MAX_ROTATION_CDEG).prop_map(|yaw_cdeg| Reply::Imu { yaw_cdeg }),
-        (-MAX_ROTATION_CDEG..=MAX_ROTATION_CDEG)
-            .prop_map(|dyaw_cdeg| Reply::ImuDelta { dyaw_cdeg }),
-        (
-            proptest::option::of(any::<u32>()),
-            any::<u32>(),
-            any::<u32>(),
-            proptest::option::of(any::<u16>())
-        )
-            .prop_map(|(battery_mv, uptime_s, steps, last_seq)| Reply::Status(StatusReport {
+        (-MAX_ROTATION_CDEG..=MAX_ROTATION_CDEG).prop_map(|dyaw_cdeg| Reply::ImuDelta { dyaw_cdeg }),
+        (proptest::option::of(any::<u32>()), any::<u32>(), any::<u32>(), proptest::option::of(any::<u16>())).prop_map(
+            |(battery_mv, uptime_s, steps, last_seq)| Reply::Status(StatusReport {
                 battery_mv,
                 uptime_s,
                 steps,
                 last_seq
-            })),
+            })
+        ),
         (error_code(), "([ -~]{0,100})?")
             .prop_filter("code 20 is Blocked", |(c, _)| *c != ErrorCode::Blocked)
             .prop_map(|(code, text)| Reply::Error { code, text }),
@@ -112,7 +101,7 @@ proptest! {
     }
 
     #[test]
-    fn motion_conversion_rounds_to_half_a_unit(dx in -1.0f64..1.0, dy in -1.0f64..1.0, dyaw in -3.14f64..3.14) {
+    fn motion_conversion_rounds_to_half_a_unit(dx in -1.0f64..1.0, dy in -1.0f64..1.0, dyaw in -3.1f64..3.1) {
         let wire = WireMotion::from_command(&MotionCommand::new(dx, dy, dyaw)).unwrap();
         let back = wire.to_command();
         prop_assert!((back.dx_m - dx).abs() <= 0.0005 + 1e-12);
@@ -132,58 +121,35 @@ fn line_of_exactly_128_bytes_is_accepted() {
     assert!(Reply::parse(line.as_bytes()).is_ok());
     // With `\r\n` the same text is one byte too long (the bridge counts the `\r`).
     let line = format!("{text}\r\n");
-    assert!(matches!(
-        Reply::parse(line.as_bytes()),
-        Err(ParseError::TooLong { len: 129, .. })
-    ));
+    assert!(matches!(Reply::parse(line.as_bytes()), Err(ParseError::TooLong { len: 129, .. })));
 }
 
 #[test]
 fn wire_examples() {
-    let m = Request::Move {
-        seq: 7,
-        motion: WireMotion::new(50, -20, 1500),
-    };
+    let m = Request::Move { seq: 7, motion: WireMotion::new(50, -20, 1500) };
     assert_eq!(m.to_line(), "MOVE 7 50 -20 1500\n");
     assert_eq!(
         Reply::parse(b"OK SONAR 512 - 2987 530\r\n").unwrap(),
-        Reply::Sonar {
-            ranges_mm: vec![Some(512), None, Some(2987), Some(530)]
-        }
+        Reply::Sonar { ranges_mm: vec![Some(512), None, Some(2987), Some(530)] }
     );
     assert_eq!(
         Reply::parse(b"ERR 20 blocked 7 31 -12 0").unwrap(),
-        Reply::Blocked {
-            seq: 7,
-            executed: WireMotion::new(31, -12, 0)
-        }
+        Reply::Blocked { seq: 7, executed: WireMotion::new(31, -12, 0) }
     );
     assert_eq!(
         Reply::parse(b"ERR busy another client is connected\n").unwrap(),
-        Reply::Error {
-            code: ErrorCode::Busy,
-            text: "another client is connected".into()
-        }
+        Reply::Error { code: ErrorCode::Busy, text: "another client is connected".into() }
     );
     assert_eq!(
         Reply::parse(b"ERR 5 timeout no reply from microcontroller").unwrap(),
-        Reply::Error {
-            code: ErrorCode::Timeout,
-            text: "timeout no reply from microcontroller".into()
-        }
+        Reply::Error { code: ErrorCode::Timeout, text: "timeout no reply from microcontroller".into() }
     );
     assert_eq!(
         Reply::parse(b"OK HELLO 1 crawler isas-crawler-0.3").unwrap(),
-        Reply::Hello {
-            version: 1,
-            firmware: "isas-crawler-0.3".into()
-        }
+        Reply::Hello { version: 1, firmware: "isas-crawler-0.3".into() }
     );
     assert_eq!(Request::parse(b"IMU DELTA\n").unwrap(), Request::ImuDelta);
-    assert_eq!(
-        Reply::parse(b"OK STATUS - 12 3 -").unwrap().to_string(),
-        "OK STATUS - 12 3 -"
-    );
+    assert_eq!(Reply::parse(b"OK STATUS - 12 3 -").unwrap().to_string(), "OK STATUS - 12 3 -");
 }
 
 #[test]
@@ -231,16 +197,10 @@ fn unit_conversions() {
     assert_eq!(rad_to_cdeg(0.000_001), 0);
     assert_eq!(rad_to_cdeg(f64::NAN), 0);
     // Halves round away from zero: 0.0005 m is 0.5 mm -> 1 mm.
-    assert_eq!(
-        WireMotion::from_command(&MotionCommand::new(0.0005, -0.0005, 0.0)).unwrap(),
-        WireMotion::new(1, -1, 0)
-    );
+    assert_eq!(WireMotion::from_command(&MotionCommand::new(0.0005, -0.0005, 0.0)).unwrap(), WireMotion::new(1, -1, 0));
     assert!(WireMotion::from_command(&MotionCommand::new(1.2, 0.0, 0.0)).is_err());
     assert!(WireMotion::from_command(&MotionCommand::new(f64::NAN, 0.0, 0.0)).is_err());
-    assert_eq!(
-        WireMotion::from_command_clamped(&MotionCommand::new(1.2, -3.0, 0.0)),
-        WireMotion::new(1000, -1000, 0)
-    );
+    assert_eq!(WireMotion::from_command_clamped(&MotionCommand::new(1.2, -3.0, 0.0)), WireMotion::new(1000, -1000, 0));
     assert_eq!(sonar_to_mm(&SonarReading::Echo { range_m: 0.5123 }), Some(512));
     assert_eq!(sonar_to_mm(&SonarReading::Echo { range_m: 100.0 }), Some(u16::MAX));
     assert_eq!(sonar_to_mm(&SonarReading::NoEcho), None);

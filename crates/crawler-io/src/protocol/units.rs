@@ -73,9 +73,7 @@ pub fn sonar_to_mm(reading: &SonarReading) -> Option<u16> {
 /// Millimetres to a sonar reading in metres.
 pub fn mm_to_sonar(mm: Option<u16>) -> SonarReading {
     match mm {
-        Some(mm) => SonarReading::Echo {
-            range_m: f64::from(mm) / 1000.0,
-        },
+        Some(mm) => SonarReading::Echo { range_m: f64::from(mm) / 1000.0 },
         None => SonarReading::NoEcho,
     }
 }
@@ -86,11 +84,7 @@ fn translation_mm(field: &'static str, m: f64) -> Result<i32, UnitError> {
     }
     let mm = round_half_away(m * 1000.0);
     if mm.abs() > f64::from(MAX_TRANSLATION_MM) {
-        return Err(UnitError::TooLarge {
-            field,
-            value: m,
-            max_m: f64::from(MAX_TRANSLATION_MM) / 1000.0,
-        });
+        return Err(UnitError::TooLarge { field, value: m, max_m: f64::from(MAX_TRANSLATION_MM) / 1000.0 });
     }
     Ok(mm as i32)
 }
@@ -98,11 +92,7 @@ fn translation_mm(field: &'static str, m: f64) -> Result<i32, UnitError> {
 impl WireMotion {
     /// A motion from its wire components.
     pub fn new(dx_mm: i32, dy_mm: i32, dyaw_cdeg: i32) -> Self {
-        Self {
-            dx_mm,
-            dy_mm,
-            dyaw_cdeg,
-        }
+        Self { dx_mm, dy_mm, dyaw_cdeg }
     }
 
     /// The wire form of a command: translations rounded to millimetres (an error beyond
@@ -110,10 +100,7 @@ impl WireMotion {
     /// end pose; a command of exactly +180 degrees is sent as -18000).
     pub fn from_command(cmd: &MotionCommand) -> Result<WireMotion, UnitError> {
         if !cmd.dyaw_rad.is_finite() {
-            return Err(UnitError::NotFinite {
-                field: "dyaw_rad",
-                value: cmd.dyaw_rad,
-            });
+            return Err(UnitError::NotFinite { field: "dyaw_rad", value: cmd.dyaw_rad });
         }
         Ok(WireMotion {
             dx_mm: translation_mm("dx_m", cmd.dx_m)?,
@@ -127,26 +114,16 @@ impl WireMotion {
     pub fn from_command_clamped(cmd: &MotionCommand) -> WireMotion {
         let clamp = |m: f64| {
             if m.is_finite() {
-                round_half_away(m * 1000.0)
-                    .clamp(-f64::from(MAX_TRANSLATION_MM), f64::from(MAX_TRANSLATION_MM))
-                    as i32
+                round_half_away(m * 1000.0).clamp(-f64::from(MAX_TRANSLATION_MM), f64::from(MAX_TRANSLATION_MM)) as i32
             } else {
                 0
             }
         };
-        WireMotion {
-            dx_mm: clamp(cmd.dx_m),
-            dy_mm: clamp(cmd.dy_m),
-            dyaw_cdeg: rad_to_cdeg(cmd.dyaw_rad),
-        }
+        WireMotion { dx_mm: clamp(cmd.dx_m), dy_mm: clamp(cmd.dy_m), dyaw_cdeg: rad_to_cdeg(cmd.dyaw_rad) }
     }
 
     /// The motion in SI units (metres, radians).
     pub fn to_command(&self) -> MotionCommand {
-        MotionCommand::new(
-            f64::from(self.dx_mm) / 1000.0,
-            f64::from(self.dy_mm) / 1000.0,
-            cdeg_to_rad(self.dyaw_cdeg),
-        )
+        MotionCommand::new(f64::from(self.dx_mm) / 1000.0, f64::from(self.dy_mm) / 1000.0, cdeg_to_rad(self.dyaw_cdeg))
     }
 }

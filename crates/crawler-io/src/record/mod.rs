@@ -164,11 +164,7 @@ pub struct RecorderOptions {
 
 impl Default for RecorderOptions {
     fn default() -> Self {
-        Self {
-            step_period_ns: 100_000_000,
-            flush_every_steps: 1,
-            compress: true,
-        }
+        Self { step_period_ns: 100_000_000, flush_every_steps: 1, compress: true }
     }
 }
 
@@ -248,9 +244,8 @@ fn base64(data: &[u8]) -> String {
     const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::with_capacity(data.len().div_ceil(3) * 4);
     for c in data.chunks(3) {
-        let n = (u32::from(c[0]) << 16)
-            | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
-            | u32::from(*c.get(2).unwrap_or(&0));
+        let n =
+            (u32::from(c[0]) << 16) | (u32::from(*c.get(1).unwrap_or(&0)) << 8) | u32::from(*c.get(2).unwrap_or(&0));
         out.push(T[(n >> 18) as usize & 63] as char);
         out.push(T[(n >> 12) as usize & 63] as char);
         out.push(if c.len() > 1 { T[(n >> 6) as usize & 63] as char } else { '=' });
@@ -272,14 +267,8 @@ impl Recorder {
         options: RecorderOptions,
     ) -> Result<Recorder, RecordError> {
         let path = path.as_ref().to_path_buf();
-        let file = File::create(&path).map_err(|source| RecordError::Io {
-            path: path.clone(),
-            source,
-        })?;
-        let mcap_err = |source| RecordError::Mcap {
-            path: path.clone(),
-            source,
-        };
+        let file = File::create(&path).map_err(|source| RecordError::Io { path: path.clone(), source })?;
+        let mcap_err = |source| RecordError::Mcap { path: path.clone(), source };
         let mut writer = WriteOptions::new()
             .profile("")
             .library(concat!("crawler-io ", env!("CARGO_PKG_VERSION")))
@@ -293,16 +282,12 @@ impl Recorder {
             let sid = match schema_ids.get(schema) {
                 Some(id) => *id,
                 None => {
-                    let id = writer
-                        .add_schema(schema, "jsonschema", &schema_data(schema))
-                        .map_err(mcap_err)?;
+                    let id = writer.add_schema(schema, "jsonschema", &schema_data(schema)).map_err(mcap_err)?;
                     schema_ids.insert(*schema, id);
                     id
                 }
             };
-            let cid = writer
-                .add_channel(sid, topic, "json", &BTreeMap::new())
-                .map_err(mcap_err)?;
+            let cid = writer.add_channel(sid, topic, "json", &BTreeMap::new()).map_err(mcap_err)?;
             channels.insert(*topic, cid);
         }
         writer
@@ -347,10 +332,7 @@ impl Recorder {
     }
 
     fn mcap_err(&self, source: mcap::McapError) -> RecordError {
-        RecordError::Mcap {
-            path: self.path.clone(),
-            source,
-        }
+        RecordError::Mcap { path: self.path.clone(), source }
     }
 
     fn write(&mut self, topic: &str, step: u64, value: &Value) -> Result<(), RecordError> {
@@ -362,12 +344,7 @@ impl Recorder {
         let data = serde_json::to_vec(value).unwrap_or_default();
         let writer = self.writer.as_mut().ok_or(RecordError::Finished)?;
         let result = writer.write_to_known_channel(
-            &mcap::records::MessageHeader {
-                channel_id: channel,
-                sequence,
-                log_time: t,
-                publish_time: t,
-            },
+            &mcap::records::MessageHeader { channel_id: channel, sequence, log_time: t, publish_time: t },
             &data,
         );
         result.map_err(|e| self.mcap_err(e))
@@ -386,9 +363,7 @@ impl Recorder {
         let s = rec.step;
         self.last_step = self.last_step.max(s);
         if let Some(c) = &rec.command {
-            let executed = rec
-                .executed
-                .map(|e| json!({ "dx_m": e.dx_m, "dy_m": e.dy_m, "dyaw_rad": e.dyaw_rad }));
+            let executed = rec.executed.map(|e| json!({ "dx_m": e.dx_m, "dy_m": e.dy_m, "dyaw_rad": e.dyaw_rad }));
             let v = json!({ "step": s, "dx_m": c.dx_m, "dy_m": c.dy_m, "dyaw_rad": c.dyaw_rad,
                             "executed": executed, "collided": rec.collided });
             self.write("/crawler/command", s, &v)?;
@@ -464,10 +439,7 @@ impl Recorder {
         let pose = json!({ "timestamp": ts, "frame_id": "map", "pose": fox_pose(&rec.estimate) });
         self.write("/estimate", step, &pose)?;
         let map_from_odom = rec.estimate.compose(&rec.odometry.inverse());
-        for (parent, child, p) in [
-            ("map", "odom", map_from_odom),
-            ("odom", "base_link", rec.odometry),
-        ] {
+        for (parent, child, p) in [("map", "odom", map_from_odom), ("odom", "base_link", rec.odometry)] {
             let tf = json!({
                 "timestamp": ts,
                 "parent_frame_id": parent,
@@ -492,10 +464,7 @@ impl Recorder {
     pub fn record_paths(&mut self, step: u64) -> Result<(), RecordError> {
         let ts = time(step.saturating_mul(self.options.step_period_ns));
         let mut messages = Vec::new();
-        for (topic, path) in [
-            ("/path/estimate", &self.estimate_path),
-            ("/path/truth", &self.truth_path),
-        ] {
+        for (topic, path) in [("/path/estimate", &self.estimate_path), ("/path/truth", &self.truth_path)] {
             if path.is_empty() {
                 continue;
             }
@@ -544,17 +513,14 @@ impl Recorder {
             return Ok(());
         };
         let result = writer.finish().map(|_| ());
-        let flushed = writer.into_inner().into_inner().map_err(|e| RecordError::Io {
-            path: self.path.clone(),
-            source: e.into_error(),
-        });
+        let flushed = writer
+            .into_inner()
+            .into_inner()
+            .map_err(|e| RecordError::Io { path: self.path.clone(), source: e.into_error() });
         paths?;
         result.map_err(|e| self.mcap_err(e))?;
         let file = flushed?;
-        file.sync_all().map_err(|source| RecordError::Io {
-            path: self.path.clone(),
-            source,
-        })
+        file.sync_all().map_err(|source| RecordError::Io { path: self.path.clone(), source })
     }
 }
 

@@ -78,10 +78,7 @@ impl Replay {
     /// only partly recorded (no sonar message) are dropped with a warning.
     pub fn open(path: impl AsRef<Path>) -> Result<Replay, RecordError> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| RecordError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let bytes = std::fs::read(path).map_err(|source| RecordError::Io { path: path.to_path_buf(), source })?;
         Self::from_bytes(&bytes, path)
     }
 
@@ -92,10 +89,7 @@ impl Replay {
         let finished = bytes.len() >= 8 && bytes.ends_with(mcap::MAGIC);
         let mut truncated = !finished;
         let stream = MessageStream::new_with_options(bytes, enumset::enum_set!(Options::IgnoreEndMagic))
-            .map_err(|source| RecordError::Mcap {
-                path: path.clone(),
-                source,
-            })?;
+            .map_err(|source| RecordError::Mcap { path: path.clone(), source })?;
         let mut config: Option<ConfigMsg> = None;
         let mut steps: BTreeMap<u64, StepRecord> = BTreeMap::new();
         let mut has_sonar: BTreeMap<u64, bool> = BTreeMap::new();
@@ -125,22 +119,14 @@ impl Replay {
                 }
                 "/crawler/command" => {
                     let m: CommandMsg = serde_json::from_slice(data).map_err(|e| bad(e.to_string()))?;
-                    let s = steps.entry(m.step).or_insert_with(|| StepRecord {
-                        step: m.step,
-                        ..StepRecord::default()
-                    });
+                    let s = steps.entry(m.step).or_insert_with(|| StepRecord { step: m.step, ..StepRecord::default() });
                     s.command = Some(MotionCommand::new(m.dx_m, m.dy_m, m.dyaw_rad));
-                    s.executed = m
-                        .executed
-                        .map(|e| MotionCommand::new(e.dx_m, e.dy_m, e.dyaw_rad));
+                    s.executed = m.executed.map(|e| MotionCommand::new(e.dx_m, e.dy_m, e.dyaw_rad));
                     s.collided = m.collided;
                 }
                 "/crawler/sonar" => {
                     let m: SonarMsg = serde_json::from_slice(data).map_err(|e| bad(e.to_string()))?;
-                    let s = steps.entry(m.step).or_insert_with(|| StepRecord {
-                        step: m.step,
-                        ..StepRecord::default()
-                    });
+                    let s = steps.entry(m.step).or_insert_with(|| StepRecord { step: m.step, ..StepRecord::default() });
                     s.sonar = m
                         .ranges_m
                         .into_iter()
@@ -153,18 +139,12 @@ impl Replay {
                 }
                 "/crawler/imu" => {
                     let m: ImuMsg = serde_json::from_slice(data).map_err(|e| bad(e.to_string()))?;
-                    let s = steps.entry(m.step).or_insert_with(|| StepRecord {
-                        step: m.step,
-                        ..StepRecord::default()
-                    });
+                    let s = steps.entry(m.step).or_insert_with(|| StepRecord { step: m.step, ..StepRecord::default() });
                     s.imu = m.readings;
                 }
                 "/crawler/truth" => {
                     let m: TruthMsg = serde_json::from_slice(data).map_err(|e| bad(e.to_string()))?;
-                    let s = steps.entry(m.step).or_insert_with(|| StepRecord {
-                        step: m.step,
-                        ..StepRecord::default()
-                    });
+                    let s = steps.entry(m.step).or_insert_with(|| StepRecord { step: m.step, ..StepRecord::default() });
                     s.truth = Some(Pose2::new(m.x_m, m.y_m, m.yaw_rad.unwrap_or(f64::NAN)));
                 }
                 _ => {} // Foxglove channels are for viewing only.
@@ -179,11 +159,7 @@ impl Replay {
                 path.display()
             ));
         }
-        let incomplete: Vec<u64> = steps
-            .keys()
-            .filter(|k| !has_sonar.contains_key(k))
-            .copied()
-            .collect();
+        let incomplete: Vec<u64> = steps.keys().filter(|k| !has_sonar.contains_key(k)).copied().collect();
         for k in &incomplete {
             steps.remove(k);
         }

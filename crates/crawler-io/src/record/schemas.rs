@@ -89,10 +89,7 @@ fn object(title: &str, description: &str, properties: Value) -> Value {
 }
 
 fn enumeration(title: &str, description: &str, values: &[(&str, u32)]) -> Value {
-    let one_of: Vec<Value> = values
-        .iter()
-        .map(|(name, v)| json!({ "title": name, "const": v }))
-        .collect();
+    let one_of: Vec<Value> = values.iter().map(|(name, v)| json!({ "title": name, "const": v })).collect();
     json!({ "title": title, "description": description, "oneOf": one_of })
 }
 
