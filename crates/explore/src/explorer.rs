@@ -52,8 +52,13 @@ pub struct ExploreConfig {
     /// goal is set aside (default 6: six 15-degree looks sweep the four sonars over every
     /// direction).
     pub no_progress_attempts: u32,
-    /// Frontier cells within this distance of a set-aside goal are ignored, metres (default 0.3).
+    /// Frontier cells within this distance of a set-aside goal are ignored, metres (default 0.5).
     pub set_aside_radius_m: f64,
+    /// When no other frontier is left, goals set aside at least this many steps ago get another
+    /// chance: the map around them has changed since (default 150).
+    pub readmit_after_steps: u64,
+    /// A goal is set aside at most this many times before it is given up for good (default 3).
+    pub max_set_aside_rounds: u32,
     /// Step budget: after this many commands the explorer stops with `StepBudget` (default
     /// 100000).
     pub max_steps: u64,
@@ -78,7 +83,9 @@ impl Default for ExploreConfig {
             direct_walk_cells: 2.0,
             steps_per_plan: 5,
             no_progress_attempts: 6,
-            set_aside_radius_m: 0.3,
+            set_aside_radius_m: 0.5,
+            readmit_after_steps: 150,
+            max_set_aside_rounds: 3,
             max_steps: 100_000,
             nav_margin_cells: 2,
             plan_through_unknown: true,
@@ -164,6 +171,8 @@ pub struct SetAside {
     pub reason: SetAsideReason,
     /// The step count when it was set aside.
     pub at_step: u64,
+    /// How many times this goal has been set aside (re-admitted goals count again).
+    pub round: u32,
 }
 
 /// What the explorer is doing.
@@ -222,6 +231,8 @@ pub struct Explorer {
     target: Option<Target>,
     planner: Option<DStarLite>,
     set_aside: Vec<SetAside>,
+    /// Set-aside goals that were given another chance, kept to count rounds.
+    readmitted: Vec<SetAside>,
     nav: Option<NavGrid>,
     inflated: Option<InflatedGrid>,
     searches: u64,
@@ -244,6 +255,7 @@ impl Explorer {
             target: None,
             planner: None,
             set_aside: Vec::new(),
+            readmitted: Vec::new(),
             nav: None,
             inflated: None,
             searches: 0,
@@ -284,7 +296,13 @@ impl Explorer {
                     if let Steer::Move(cmd) = self.follower.step(pose) {
                         return self.emit(cmd);
                     }
-                    // Already at the last waypoint: the next search sees no progress.
+                    // Already at the goal (within the PID's tolerance) but the frontier is still
+                    // there: look around so the sonars sweep it, and let the next search count
+                    // the lack of progress. Searching again at once could flip between two goals
+                    // without ever issuing a command.
+                    self.mode = Mode::LookAround;
+                    self.steps_since_search = self.config.steps_per_plan;
+                    return self.emit(MotionCommand::new(0.0, 0.0, self.config.pid.max_turn_rad));
                 }
                 Search::Command(cmd) => return self.emit(cmd),
                 Search::Retry => {}
@@ -373,10 +391,25 @@ impl Explorer {
     }
 
     fn put_aside(&mut self, cell: Cell, reason: SetAsideReason) {
-        self.set_aside.push(SetAside { cell, reason, at_step: self.steps });
+        let near = |s: &&SetAside| (s.cell.ix - cell.ix).abs() <= 2 && (s.cell.iy - cell.iy).abs() <= 2;
+        let round = 1 + self.readmitted.iter().filter(near).map(|s| s.round).max().unwrap_or(0);
+        self.set_aside.push(SetAside { cell, reason, at_step: self.steps, round });
         self.target = None;
         self.planner = None;
         self.goal = None;
+    }
+
+    /// Gives set-aside goals another chance when nothing else is left: those set aside at least
+    /// `readmit_after_steps` ago and fewer than `max_set_aside_rounds` times. True if any was.
+    fn readmit_set_aside(&mut self) -> bool {
+        let (after, rounds) = (self.config.readmit_after_steps, self.config.max_set_aside_rounds);
+        let steps = self.steps;
+        let (again, keep): (Vec<SetAside>, Vec<SetAside>) =
+            self.set_aside.drain(..).partition(|s| s.round < rounds && s.at_step + after <= steps);
+        self.set_aside = keep;
+        let any = !again.is_empty();
+        self.readmitted.extend(again);
+        any
     }
 
     /// The reason to stop when no frontier can be pursued; `unreachable` counts frontiers that
@@ -435,7 +468,9 @@ impl Explorer {
     fn pursue_frontier(&mut self, nav: &NavGrid, inflated: &InflatedGrid, robot: Cell, reach_cells: f64) -> Search {
         let reach = match closest_frontier(nav, inflated, &self.frontiers, robot, reach_cells) {
             Ok(reach) => reach,
+            Err(NoFrontierReached::NoFrontiers) if self.readmit_set_aside() => return Search::Retry,
             Err(NoFrontierReached::NoFrontiers) => return Search::Stop(self.final_reason(nav, 0)),
+            Err(NoFrontierReached::Unreachable { .. }) if self.readmit_set_aside() => return Search::Retry,
             Err(NoFrontierReached::Unreachable { count }) => {
                 return Search::Stop(self.final_reason(nav, count));
             }
