@@ -19,6 +19,24 @@ pub enum Command {
     Sim(SimArgs),
     /// Evaluate filters headless over worlds x seeds, in parallel, with tables and plots.
     Batch(BatchArgs),
+    /// Rerun filters on a recorded run (MCAP): the recorded ones reproduce it exactly.
+    Replay(ReplayArgs),
+}
+
+/// Arguments of `crawler-slam replay`.
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The recording (`sim --record`, `real --record`, or a run folder's `record.mcap`).
+    pub recording: PathBuf,
+    /// Filters to run instead of the recorded ones (repeatable), on the recorded base config.
+    #[arg(long = "filter", value_name = "SPEC")]
+    pub filters: Vec<String>,
+    /// Seed instead of the recorded one.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Write the JSON report here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
 }
 
 /// Arguments of `crawler-slam batch`.
@@ -153,6 +171,13 @@ pub struct SimArgs {
     /// Write the JSON report here.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Record the run to this MCAP file (raw channels to replay it, Foxglove channels to view it).
+    /// Default: `runs/<date>T<time>Z-<world>/record.mcap`, with the run's folder beside it.
+    #[arg(long, conflicts_with = "no_record")]
+    pub record: Option<PathBuf>,
+    /// Do not record or archive the run.
+    #[arg(long)]
+    pub no_record: bool,
     /// Write the run's folder here: report, trajectories, commands and readings, each filter's best
     /// map (map_server YAML + PGM), the effective config and plots (`docs/formats.md`).
     #[arg(long)]

@@ -6,7 +6,10 @@ mod evaluation;
 mod filter_spec;
 mod output_paths;
 mod plots;
+mod recording;
+mod replay_source;
 mod report;
+mod run_archive;
 mod run_config;
 mod run_output;
 mod run_plots;
@@ -24,6 +27,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         cli::Command::Sim(args) => commands::sim::run(args),
         cli::Command::Batch(args) => commands::batch::run(args),
+        cli::Command::Replay(args) => commands::replay::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

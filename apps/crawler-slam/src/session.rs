@@ -6,6 +6,7 @@ use slam_core::{CrawlerGeometry, ImuReading, MotionCommand, ParticleFilter, Pose
 use std::time::{Duration, Instant};
 
 use crate::filter_spec::FilterSpec;
+use crate::recording::SessionRecorder;
 
 /// What the crawler reports after a move (or at the start).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -63,6 +64,8 @@ pub struct Session<S: CrawlerSource> {
     pub dead_reckoning: Vec<Pose2>,
     /// Number of moves that ended in a collision.
     pub collisions: usize,
+    /// Where the session is recorded, if it is.
+    pub recorder: Option<SessionRecorder>,
 }
 
 impl<S: CrawlerSource> Session<S> {
@@ -94,6 +97,7 @@ impl<S: CrawlerSource> Session<S> {
             initial,
             dead_reckoning: Vec::new(),
             collisions: 0,
+            recorder: None,
         })
     }
 
@@ -112,6 +116,32 @@ impl<S: CrawlerSource> Session<S> {
         }
         self.commands.push(command);
         self.observations.push(observation);
+        if let Some(rec) = &mut self.recorder {
+            let k = self.commands.len();
+            rec.record(
+                k as u64,
+                Some(&command),
+                &self.observations[k - 1],
+                self.dead_reckoning[k - 1],
+                self.filters.first(),
+            )?;
+        }
         Ok(self.observations.last().expect("just pushed"))
+    }
+
+    /// Starts recording into `recorder`, beginning with the scan before the first move.
+    pub fn record_into(&mut self, mut recorder: SessionRecorder) -> Result<()> {
+        let start = self.source.start_pose();
+        recorder.record(0, None, &self.initial, start, self.filters.first())?;
+        self.recorder = Some(recorder);
+        Ok(())
+    }
+
+    /// Finishes the recording, if any, and says where it is.
+    pub fn finish_recording(&mut self) -> Result<Option<std::path::PathBuf>> {
+        match self.recorder.take() {
+            Some(rec) => Ok(Some(rec.finish(self.commands.len() as u64, self.filters.first())?)),
+            None => Ok(None),
+        }
     }
 }

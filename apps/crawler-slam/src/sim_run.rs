@@ -9,10 +9,13 @@ use slam_core::{CrawlerGeometry, FilterConfig, GridConfig, Pose2};
 
 use crate::evaluation::{EvaluationOptions, evaluate};
 use crate::filter_spec::{FilterSpec, parse_filter_spec};
+use crate::recording::SessionRecorder;
 use crate::report::{ExplorationReport, RunReport};
 use crate::run_config::RunConfig;
 use crate::session::Session;
 use crate::sim_source::SimSource;
+use crawler_io::RunMetadata;
+use std::path::Path;
 
 /// Largest correction the simulated operator adds to a planned step: translation in metres.
 const OPERATOR_MAX_CORRECTION_M: f64 = 0.03;
@@ -24,6 +27,9 @@ pub const DEFAULT_FILTER: &str = "likelihood-field:100";
 
 /// Step budget of exploration and goal runs when `--steps` is not given.
 pub const DEFAULT_EXPLORE_STEPS: usize = 6000;
+
+/// Every how many steps a recording gets the best map and the paths (for Foxglove).
+pub const GRID_EVERY_STEPS: u64 = 20;
 
 /// Every how many steps the coverage curve of an exploration run is sampled.
 const COVERAGE_EVERY_STEPS: usize = 100;
@@ -175,11 +181,26 @@ impl SimRunPlan {
 
     /// Runs the plan in the current rayon context, calling `on_step` after every step, and
     /// evaluates it.
-    pub fn run(&self, options: &EvaluationOptions, mut on_step: impl FnMut()) -> Result<SimRunOutcome> {
+    pub fn run(
+        &self,
+        options: &EvaluationOptions,
+        record: Option<&Path>,
+        mut on_step: impl FnMut(),
+    ) -> Result<SimRunOutcome> {
         let crawler =
             SimCrawler::new(self.world.clone(), self.geometry.clone(), self.start, self.crawler.clone(), self.seed);
         let mut session = Session::start(SimSource::new(crawler), &self.specs, self.seed)
             .with_context(|| format!("starting the run on {} (seed {})", self.world_name, self.seed))?;
+        if let Some(path) = record {
+            let metadata = RunMetadata {
+                source: format!("sim:{}", self.world_name),
+                config_toml: self.effective_config().to_toml(),
+                seed: self.seed,
+                geometry: self.geometry.clone(),
+                start_pose: self.start,
+            };
+            session.record_into(SessionRecorder::create(path, &metadata, GRID_EVERY_STEPS)?)?;
+        }
         let mut exploration = None;
         match &self.drive {
             Drive::Trajectory { open_loop } => {
@@ -226,6 +247,7 @@ impl SimRunPlan {
                 exploration = Some(self.exploration_report(&session, stop, Vec::new()));
             }
         }
+        session.finish_recording()?;
         let mut report = evaluate(&session, &self.world_name, Some(&self.world), self.seed, options);
         report.exploration = exploration;
         Ok(SimRunOutcome { session, report })

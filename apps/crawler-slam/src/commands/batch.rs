@@ -134,7 +134,7 @@ fn run_sweep(args: BatchRunArgs) -> Result<()> {
         plans
             .par_iter()
             .map(|(id, plan)| -> Result<Vec<SummaryRow>> {
-                let outcome = plan.run(&options, || progress.inc(1))?;
+                let outcome = plan.run(&options, None, || progress.inc(1))?;
                 write_run_folder(&out.join("runs").join(id.folder()), plan, &outcome, plots)?;
                 Ok(SummaryRow::from_report(id.run, &id.world, &outcome.report))
             })

@@ -8,6 +8,7 @@ use slam_core::Pose2;
 use crate::cli::SimArgs;
 use crate::evaluation::EvaluationOptions;
 use crate::output_paths::check_output_file;
+use crate::run_archive::new_run_dir;
 use crate::run_config::RunConfig;
 use crate::run_output::write_run_folder;
 use crate::sim_run::{Drive, PlanInputs, SimRunPlan};
@@ -53,6 +54,10 @@ pub fn run(args: SimArgs) -> Result<()> {
         check_output_file(path)?;
     }
 
+    // Every run is archived under runs/ unless told otherwise (or recorded where it is told).
+    let archive = (!args.no_record && args.record.is_none()).then(|| new_run_dir(&plan.world_name));
+    let record = args.record.clone().or_else(|| archive.as_ref().map(|d| d.join("record.mcap")));
+
     let pool = rayon::ThreadPoolBuilder::new().build().context("starting the thread pool")?;
     // The run happens inside the pool so the filters' parallel loops never go through rayon's
     // global injector (which allocates).
@@ -62,7 +67,7 @@ pub fn run(args: SimArgs) -> Result<()> {
             ProgressStyle::with_template("{spinner} {bar:40} {pos}/{len} steps  {per_sec}  eta {eta}")
                 .expect("valid template"),
         );
-        let outcome = plan.run(&EvaluationOptions::default(), || progress.inc(1));
+        let outcome = plan.run(&EvaluationOptions::default(), record.as_deref(), || progress.inc(1));
         progress.finish_and_clear();
         outcome
     })?;
@@ -72,9 +77,12 @@ pub fn run(args: SimArgs) -> Result<()> {
         let json = serde_json::to_string_pretty(&outcome.report)? + "\n";
         std::fs::write(path, json).with_context(|| format!("writing report {}", path.display()))?;
     }
-    if let Some(dir) = &args.out {
+    for dir in args.out.iter().chain(archive.iter()) {
         write_run_folder(dir, &plan, &outcome, true)?;
         eprintln!("wrote {}", dir.display());
+    }
+    if let Some(path) = &record {
+        eprintln!("recorded {}", path.display());
     }
     Ok(())
 }
