@@ -21,6 +21,82 @@ pub enum Command {
     Batch(BatchArgs),
     /// Rerun filters on a recorded run (MCAP): the recorded ones reproduce it exactly.
     Replay(ReplayArgs),
+    /// Behave like the crawler's firmware over TCP or a pseudo-terminal, backed by the simulator.
+    Emulate(EmulateArgs),
+    /// Run the filters on a real crawler (through bridge-py over TCP, or a serial port).
+    Real(RealArgs),
+}
+
+/// Arguments of `crawler-slam emulate`.
+#[derive(Debug, Args)]
+pub struct EmulateArgs {
+    /// World file; default: the embedded loop world.
+    #[arg(long)]
+    pub world: Option<PathBuf>,
+    /// Serve the protocol on this TCP address, e.g. 127.0.0.1:5555 (port 0 picks one; the address
+    /// is printed).
+    #[arg(long, conflicts_with = "pty")]
+    pub listen: Option<String>,
+    /// Serve it on a new pseudo-terminal; its path is printed on stdout.
+    #[arg(long)]
+    pub pty: bool,
+    /// Start pose `X,Y,YAW` (metres, degrees); default: the world's own.
+    #[arg(long, value_parser = parse_start, allow_hyphen_values = true)]
+    pub start: Option<(f64, f64, f64)>,
+    /// Seed of the simulated crawler's noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// TOML overriding the simulator's parameters (`[crawler]`).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+/// Arguments of `crawler-slam real`.
+#[derive(Debug, Args)]
+pub struct RealArgs {
+    /// The bridge (or an emulator): `tcp://HOST:PORT`.
+    #[arg(long, conflicts_with = "serial")]
+    pub connect: Option<String>,
+    /// The microcontroller's serial port, e.g. /dev/ttyUSB0.
+    #[arg(long)]
+    pub serial: Option<String>,
+    /// Baud rate of the serial port.
+    #[arg(long, default_value_t = 115_200)]
+    pub baud: u32,
+    /// Shared token of the bridge's `--token`.
+    #[arg(long)]
+    pub token: Option<String>,
+    /// Trajectory file; default: the embedded world's default trajectory, `--steps` long.
+    #[arg(long, conflicts_with = "explore")]
+    pub trajectory: Option<PathBuf>,
+    /// Explore autonomously on the first filter's map.
+    #[arg(long)]
+    pub explore: bool,
+    /// Steps to run (default 100).
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// A filter to run (repeatable); default: likelihood-field:100.
+    #[arg(long = "filter", value_name = "SPEC")]
+    pub filters: Vec<String>,
+    /// TOML overriding the base filter and exploration parameters.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Seed of the filters' random streams.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Record to this MCAP file; default: `runs/<date>T<time>Z-real/record.mcap` with the report.
+    #[arg(long, conflicts_with = "no_record")]
+    pub record: Option<PathBuf>,
+    /// Do not record or archive the run.
+    #[arg(long)]
+    pub no_record: bool,
+    /// Write the JSON report here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Positions from an external tracker: CSV `t_s,x_m,y_m` (Unix seconds); heading metrics are
+    /// then omitted.
+    #[arg(long)]
+    pub ground_truth: Option<PathBuf>,
 }
 
 /// Arguments of `crawler-slam replay`.

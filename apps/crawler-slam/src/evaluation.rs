@@ -2,7 +2,7 @@
 //! particle's map against the world's walls.
 
 use sim::World;
-use slam_core::metrics::{MapScore, map_score, relative_pose_error, trajectory_errors};
+use slam_core::metrics::{MapScore, TrajectoryErrors, map_score, relative_pose_error, trajectory_errors};
 use slam_core::{Cell, CellState, CrawlerGeometry, OccupancyGrid, Pose2};
 
 use crate::report::{DeadReckoningReport, FilterReport, RunReport};
@@ -25,9 +25,30 @@ pub fn evaluate<S: CrawlerSource>(
     seed: u64,
     options: &EvaluationOptions,
 ) -> RunReport {
-    let truth: Vec<Pose2> = session.observations.iter().filter_map(|o| o.truth).collect();
+    // Steps with ground truth (all of them in simulation; those a tracker saw in a real run): the
+    // estimates are compared at exactly those steps.
+    let with_truth: Vec<usize> =
+        session.observations.iter().enumerate().filter_map(|(i, o)| o.truth.map(|_| i)).collect();
+    let truth: Vec<Pose2> = with_truth.iter().filter_map(|&i| session.observations[i].truth).collect();
+    let at_truth =
+        |poses: &[Pose2]| -> Vec<Pose2> { with_truth.iter().filter_map(|&i| poses.get(i).copied()).collect() };
     let has_heading = !options.position_only_truth;
-    let dr = trajectory_errors(&session.dead_reckoning, &truth, has_heading);
+    let errors = |poses: &[Pose2]| {
+        if truth.is_empty() {
+            // No ground truth: every trajectory metric is unknown (null in JSON), not zero.
+            TrajectoryErrors {
+                ate_rmse_m: f64::NAN,
+                final_error_m: f64::NAN,
+                mse_x_m2: f64::NAN,
+                mse_y_m2: f64::NAN,
+                heading_rmse_rad: None,
+                cumulative_error_m: f64::NAN,
+            }
+        } else {
+            trajectory_errors(&at_truth(poses), &truth, has_heading)
+        }
+    };
+    let dr = errors(&session.dead_reckoning);
     let mut path = vec![session.source.start_pose()];
     path.extend_from_slice(&truth);
     let sensed: Vec<(f64, f64)> = match world {
@@ -48,9 +69,9 @@ pub fn evaluate<S: CrawlerSource>(
         .filters
         .iter()
         .map(|track| {
-            let e = trajectory_errors(&track.estimates, &truth, has_heading);
+            let e = errors(&track.estimates);
             // RPE needs the true heading to express relative motions; omitted without it.
-            let rpe = |d| relative_pose_error(&track.estimates, &truth, d).filter(|_| has_heading);
+            let rpe = |d| relative_pose_error(&at_truth(&track.estimates), &truth, d).filter(|_| has_heading);
             let (rpe1, rpe10) = (rpe(1), rpe(10));
             let best_map = &track.filter.best_particle().map;
             let score = match world {

@@ -2,11 +2,13 @@
 
 mod cli;
 mod commands;
+mod emulated_sim;
 mod evaluation;
 mod filter_spec;
 mod output_paths;
 mod plots;
 mod recording;
+mod remote_source;
 mod replay_source;
 mod report;
 mod run_archive;
@@ -28,6 +30,8 @@ fn main() -> ExitCode {
         cli::Command::Sim(args) => commands::sim::run(args),
         cli::Command::Batch(args) => commands::batch::run(args),
         cli::Command::Replay(args) => commands::replay::run(args),
+        cli::Command::Emulate(args) => commands::emulate::run(args),
+        cli::Command::Real(args) => commands::real::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -107,11 +107,13 @@ impl RunReport {
             "{:<34} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>9}\n",
             "filter", "ATE m", "final m", "MSE x", "MSE y", "map F1", "N_eff", "ms/step"
         );
+        // Unknown values (no ground truth, no world to score the map) print as "-".
+        let v = |x: f64, digits: usize| if x.is_finite() { format!("{x:.digits$}") } else { "-".to_string() };
         out += &format!(
-            "{:<34} {:>9.3} {:>9.3} {:>9} {:>9} {:>7} {:>8} {:>9}\n",
+            "{:<34} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>9}\n",
             "dead reckoning",
-            self.dead_reckoning.ate_rmse_m,
-            self.dead_reckoning.final_error_m,
+            v(self.dead_reckoning.ate_rmse_m, 3),
+            v(self.dead_reckoning.final_error_m, 3),
             "-",
             "-",
             "-",
@@ -129,9 +131,17 @@ impl RunReport {
             );
         }
         for f in &self.filters {
+            let f1 = if self.world == "real" { "-".to_string() } else { v(f.map_f1, 3) };
             out += &format!(
-                "{:<34} {:>9.3} {:>9.3} {:>9.4} {:>9.4} {:>7.3} {:>8.1} {:>9.2}\n",
-                f.name, f.ate_rmse_m, f.final_error_m, f.mse_x_m2, f.mse_y_m2, f.map_f1, f.mean_n_eff, f.ms_per_step
+                "{:<34} {:>9} {:>9} {:>9} {:>9} {:>7} {:>8} {:>9}\n",
+                f.name,
+                v(f.ate_rmse_m, 3),
+                v(f.final_error_m, 3),
+                v(f.mse_x_m2, 4),
+                v(f.mse_y_m2, 4),
+                f1,
+                v(f.mean_n_eff, 1),
+                v(f.ms_per_step, 2)
             );
         }
         out

@@ -11,8 +11,14 @@ fn repo(path: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").join(path)
 }
 
+/// Runs the binary; `sim` runs get `--no-record` unless they record somewhere themselves, so that
+/// tests do not fill `runs/`.
 fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("the binary runs")
+    bin().args(args).args(no_record(args)).output().expect("the binary runs")
+}
+
+fn no_record(args: &[&str]) -> Vec<&'static str> {
+    if args.first() == Some(&"sim") && !args.contains(&"--record") { vec!["--no-record"] } else { vec![] }
 }
 
 fn stderr(o: &Output) -> String {
@@ -23,7 +29,7 @@ fn report(args: &[&str], env_threads: Option<&str>) -> serde_json::Value {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("r.json");
     let mut cmd = bin();
-    cmd.args(args).arg("--report").arg(&path);
+    cmd.args(args).args(no_record(args)).arg("--report").arg(&path);
     if let Some(t) = env_threads {
         cmd.env("RAYON_NUM_THREADS", t);
     }
@@ -176,4 +182,37 @@ fn likelihood_field_halves_dead_reckoning_on_the_loop() {
     let lf = r["filters"][0]["ate_rmse_m"].as_f64().unwrap();
     assert_eq!(r["collisions"], 0);
     assert!(lf <= 0.5 * dr, "likelihood field ATE {lf:.3} m vs dead reckoning {dr:.3} m");
+}
+
+/// Issue 4: `sim --record a.mcap` then `replay a.mcap --report r.json` reproduces the sim report's
+/// estimates; a default `sim` archives its run under `runs/`.
+#[test]
+fn a_recorded_sim_run_replays_to_the_same_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("a.mcap");
+    let (sim_report, replay_report) = (dir.path().join("s.json"), dir.path().join("r.json"));
+    let world = repo("worlds/loop.toml");
+    let o = bin()
+        .args(["sim", "--headless", "--world", world.to_str().unwrap(), "--steps", "150", "--seed", "5"])
+        .args(["--filter", "likelihood-field:40", "--filter", "beam:20,rays=3"])
+        .args(["--record", rec.to_str().unwrap(), "--report", sim_report.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(&["replay", rec.to_str().unwrap(), "--report", replay_report.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = |p: &PathBuf| without_timings(serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap());
+    assert_eq!(read(&sim_report), read(&replay_report));
+    // Another filter on the same data runs too.
+    let o = run(&["replay", rec.to_str().unwrap(), "--filter", "likelihood-field:10"]);
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("likelihood-field:10"), "{}", stderr(&o));
+
+    // Without --record or --no-record the run is archived in runs/ of the working directory.
+    let o = bin().current_dir(dir.path()).args(["sim", "--headless", "--steps", "20"]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let runs: Vec<PathBuf> = std::fs::read_dir(dir.path().join("runs")).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(runs.len(), 1);
+    for f in ["record.mcap", "report.json", "readings.csv", "trajectories.png"] {
+        assert!(runs[0].join(f).is_file(), "the archive lacks {f}");
+    }
 }
