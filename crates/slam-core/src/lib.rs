@@ -11,7 +11,7 @@
 //! - geometry: [`angle`], [`pose`], [`cell`];
 //! - inputs: [`motion`] (the body-frame command), [`sensors`] (sonar and IMU readings, mounts);
 //! - maps: [`tile`], [`occupancy_grid`], [`inverse_sonar`], [`map_export`];
-//! - models: [`motion_model`], [`imu_fusion`], [`raycast`], [`beam_model`], [`likelihood_field`],
+//! - models: [`motion_model`], [`imu_fusion`], [`raycast`] (and [`dense_raycast`] for static maps), [`beam_model`], [`likelihood_field`],
 //!   [`sensor_model`];
 //! - the filter: [`resampling`], [`estimate`], [`particle_filter`], seeded streams in [`rng`];
 //! - evaluation: [`metrics`].
@@ -20,6 +20,7 @@
 pub mod angle;
 pub mod beam_model;
 pub mod cell;
+pub mod dense_raycast;
 pub mod estimate;
 pub mod imu_fusion;
 pub mod inverse_sonar;

@@ -1,0 +1,139 @@
+//! Ray casting on a static dense bitmap, specialised for throughput: the map is padded with a
+//! one-cell border of obstacles, so the traversal needs no bounds checks, and it steps a linear
+//! index instead of computing one per cell. Same Amanatides-Woo traversal and the same distances
+//! as [`cast_ray`](crate::raycast::cast_ray) (tested), for static maps (a simulator's world, a
+//! benchmark map); particle maps change every step and use the tiled grid.
+
+use crate::cell::{Cell, CellGeometry};
+
+/// A static occupancy bitmap padded with a border of obstacles.
+pub struct DenseOccupancy {
+    geometry: CellGeometry,
+    width: i32,
+    height: i32,
+    /// `(width + 2) x (height + 2)` bytes, row-major, 1 = blocks rays.
+    padded: Vec<u8>,
+}
+
+impl DenseOccupancy {
+    /// A `width x height` bitmap of cells of `resolution_m`; cell (0, 0) is at the origin and
+    /// `blocked(cell)` tells which cells stop rays. Outside it everything blocks.
+    pub fn new(resolution_m: f64, width: i32, height: i32, blocked: impl Fn(Cell) -> bool) -> Self {
+        let (w, h) = (width.max(0), height.max(0));
+        let stride = (w + 2) as usize;
+        let mut padded = vec![1u8; stride * (h + 2) as usize];
+        for iy in 0..h {
+            for ix in 0..w {
+                padded[(iy + 1) as usize * stride + (ix + 1) as usize] = u8::from(blocked(Cell::new(ix, iy)));
+            }
+        }
+        Self { geometry: CellGeometry::new(resolution_m), width: w, height: h, padded }
+    }
+
+    /// Width and height in cells.
+    pub fn size(&self) -> (i32, i32) {
+        (self.width, self.height)
+    }
+
+    /// Whether a cell blocks rays (cells outside the bitmap do).
+    pub fn is_blocked(&self, cell: Cell) -> bool {
+        if cell.ix < 0 || cell.iy < 0 || cell.ix >= self.width || cell.iy >= self.height {
+            return true;
+        }
+        self.padded[self.index(cell)] != 0
+    }
+
+    fn index(&self, cell: Cell) -> usize {
+        (cell.iy + 1) as usize * (self.width + 2) as usize + (cell.ix + 1) as usize
+    }
+
+    /// The distance in metres from (x, y) along `angle_rad` to the first blocking cell, or
+    /// `max_range_m`; 0 when starting in (or outside the bitmap, at) a blocking cell.
+    #[inline]
+    pub fn cast_ray(&self, x_m: f64, y_m: f64, angle_rad: f64, max_range_m: f64) -> f64 {
+        let cell = self.geometry.cell_of(x_m, y_m);
+        if self.is_blocked(cell) {
+            return 0.0;
+        }
+        let res = self.geometry.resolution_m();
+        let (dir_y, dir_x) = angle_rad.sin_cos();
+        let stride = (self.width + 2) as isize;
+        let (step_x, di_x) = if dir_x > 0.0 { (1, 1isize) } else { (-1, -1isize) };
+        let (step_y, di_y) = if dir_y > 0.0 { (1, stride) } else { (-1, -stride) };
+        let next_boundary = |c: i32, step: i32| (c + i32::from(step > 0)) as f64 * res;
+        let (mut t_max_x, t_delta_x) = if dir_x.abs() < 1e-12 {
+            (f64::INFINITY, f64::INFINITY)
+        } else {
+            ((next_boundary(cell.ix, step_x) - x_m) / dir_x, res / dir_x.abs())
+        };
+        let (mut t_max_y, t_delta_y) = if dir_y.abs() < 1e-12 {
+            (f64::INFINITY, f64::INFINITY)
+        } else {
+            ((next_boundary(cell.iy, step_y) - y_m) / dir_y, res / dir_y.abs())
+        };
+        let mut i = self.index(cell) as isize;
+        loop {
+            let t = if t_max_x < t_max_y {
+                i += di_x;
+                let t = t_max_x;
+                t_max_x += t_delta_x;
+                t
+            } else {
+                i += di_y;
+                let t = t_max_y;
+                t_max_y += t_delta_y;
+                t
+            };
+            if t >= max_range_m {
+                return max_range_m;
+            }
+            // The border of obstacles stops every ray before the index can leave the array.
+            if self.padded[i as usize] != 0 {
+                return t.max(0.0);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raycast::{OccupancyLookup, cast_ray};
+    use proptest::prelude::*;
+
+    struct Same<'a>(&'a DenseOccupancy);
+    impl OccupancyLookup for Same<'_> {
+        fn cell_geometry(&self) -> &CellGeometry {
+            &self.0.geometry
+        }
+        fn blocks_ray(&self, c: Cell) -> bool {
+            self.0.is_blocked(c)
+        }
+    }
+
+    fn room() -> DenseOccupancy {
+        // 40 x 30 cells with a post; the border of the bitmap is open, so rays stop at the padding.
+        DenseOccupancy::new(0.1, 40, 30, |c| (c.ix - 20).abs() <= 1 && (c.iy - 15).abs() <= 1)
+    }
+
+    #[test]
+    fn by_hand() {
+        let m = room();
+        // From (1.05, 1.55) east: the post starts at x = 1.9.
+        assert!((m.cast_ray(1.05, 1.55, 0.0, 10.0) - 0.85).abs() < 1e-9);
+        // West: leaves the bitmap at x = 0.
+        assert!((m.cast_ray(1.05, 1.55, std::f64::consts::PI, 10.0) - 1.05).abs() < 1e-9);
+        assert_eq!(m.cast_ray(1.05, 1.55, 0.0, 0.5), 0.5);
+        assert_eq!(m.cast_ray(2.05, 1.55, 0.0, 10.0), 0.0);
+        assert_eq!(m.cast_ray(-1.0, 1.55, 0.0, 10.0), 0.0);
+    }
+
+    proptest! {
+        /// The specialised traversal gives exactly the generic one's distances.
+        #[test]
+        fn equals_the_generic_traversal(x in 0.0f64..4.0, y in 0.0f64..3.0, a in -4.0f64..4.0, r in 0.1f64..8.0) {
+            let m = room();
+            prop_assert_eq!(m.cast_ray(x, y, a, r), cast_ray(&Same(&m), x, y, a, r));
+        }
+    }
+}
