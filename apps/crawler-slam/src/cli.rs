@@ -114,9 +114,17 @@ pub struct BatchRunArgs {
     "  Example: --filter likelihood-field:100 --filter beam:100,rays=3,spread_deg=5"
 ))]
 pub struct SimArgs {
-    /// Run without a window (the viewer is not built yet, so this is always the case for now).
+    /// Run without a window. Without it the desktop viewer opens when a display is available
+    /// (DISPLAY or WAYLAND_DISPLAY set); otherwise the run is headless with a one-line note.
     #[arg(long)]
     pub headless: bool,
+    /// Viewer: save a PNG of the window here and close, after `--quit-after-steps` steps (or once
+    /// the run's trajectory, exploration or goal is done).
+    #[arg(long, value_name = "PATH", conflicts_with = "headless")]
+    pub screenshot: Option<PathBuf>,
+    /// Viewer: close the window after this many steps (taking the `--screenshot` first).
+    #[arg(long, value_name = "N", conflicts_with = "headless")]
+    pub quit_after_steps: Option<usize>,
     /// World file: native TOML or a ROS map_server YAML. Default: the embedded loop world.
     #[arg(long)]
     pub world: Option<PathBuf>,

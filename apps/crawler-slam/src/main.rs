@@ -4,6 +4,7 @@ mod cli;
 mod commands;
 mod evaluation;
 mod filter_spec;
+mod gui;
 mod output_paths;
 mod plots;
 mod report;

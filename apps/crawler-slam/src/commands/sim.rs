@@ -14,8 +14,10 @@ use crate::sim_run::{Drive, PlanInputs, SimRunPlan};
 
 /// Runs the subcommand.
 pub fn run(args: SimArgs) -> Result<()> {
-    if !args.headless {
-        eprintln!("note: the desktop viewer is not built yet; running headless");
+    let display = ["DISPLAY", "WAYLAND_DISPLAY"].iter().any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()));
+    let windowed = !args.headless && display;
+    if !args.headless && !display {
+        eprintln!("note: no display found; running headless");
     }
     let config = match &args.config {
         Some(path) => RunConfig::load(path)?,
@@ -49,6 +51,9 @@ pub fn run(args: SimArgs) -> Result<()> {
             Drive::Trajectory { open_loop: args.open_loop }
         },
     })?;
+    if windowed {
+        return crate::gui::run(plan, args.screenshot.clone(), args.quit_after_steps);
+    }
     if let Some(path) = &args.report {
         check_output_file(path)?;
     }
