@@ -183,6 +183,8 @@ struct GuiApp {
     owed_steps: f64,
     last_frame: Option<Instant>,
     world_image: Arc<MapImage>,
+    /// The explorer of the last exploration, kept to show its frontiers after it stopped.
+    last_explorer: Option<Box<Explorer>>,
     /// (filter, step) of the map image in the snapshot.
     map_built_for: Option<(usize, usize)>,
     map_revision: u64,
@@ -241,6 +243,7 @@ impl GuiApp {
             owed_steps: 0.0,
             last_frame: None,
             world_image,
+            last_explorer: None,
             map_built_for: None,
             map_revision: 0,
             quit_after_steps,
@@ -295,7 +298,9 @@ impl GuiApp {
             if let Driver::Trajectory { commands, .. } = &self.driver {
                 self.snapshot.status = format!("trajectory done ({} commands)", commands.len());
             }
-            self.driver = Driver::Idle;
+            if let Driver::Explore(explorer) = std::mem::replace(&mut self.driver, Driver::Idle) {
+                self.last_explorer = Some(explorer);
+            }
             self.running = false;
             return Ok(false);
         };
@@ -413,13 +418,14 @@ impl GuiApp {
                 self.snapshot.status = "exploring".into();
                 self.running = true;
             }
-            UserEvent::StopExploration => {
-                if matches!(self.driver, Driver::Explore(_)) {
-                    self.driver = Driver::Idle;
+            UserEvent::StopExploration => match std::mem::replace(&mut self.driver, Driver::Idle) {
+                Driver::Explore(explorer) => {
+                    self.last_explorer = Some(explorer);
                     self.running = false;
                     self.snapshot.status = "exploration stopped by the user".into();
                 }
-            }
+                other => self.driver = other,
+            },
             UserEvent::GoTo { x_m, y_m } => {
                 self.driver = Driver::Goal { pid: HeadingPid::new(ExploreConfig::default().pid), goal_m: (x_m, y_m) };
                 self.snapshot.status = format!("driving to ({x_m:.2}, {y_m:.2}) on the first filter's estimate");
@@ -551,7 +557,16 @@ impl GuiApp {
             Driver::Goal { goal_m, .. } => {
                 ExplorationView { available: true, goal: Some([goal_m.0, goal_m.1]), ..Default::default() }
             }
-            _ => ExplorationView { available: true, ..Default::default() },
+            _ => match &self.last_explorer {
+                Some(explorer) => ExplorationView {
+                    available: true,
+                    active: false,
+                    frontiers: explorer.frontiers().iter().flat_map(|f| f.cells.iter().map(to_m)).collect(),
+                    planned_path: Vec::new(),
+                    goal: None,
+                },
+                None => ExplorationView { available: true, ..Default::default() },
+            },
         };
     }
 
