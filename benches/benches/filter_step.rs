@@ -1,8 +1,8 @@
 //! `ParticleFilter::step` for both sensor models at 100, 1000 and 10,000 particles on the loop
 //! world (recorded simulator data), on the machine's rayon pool; and the parts of a step.
 
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use crawler_slam_benches::loop_world_data;
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use slam_core::{FilterConfig, ParticleFilter, SensorModelKind};
 use std::hint::black_box;
 
@@ -10,7 +10,8 @@ use std::hint::black_box;
 const WARM_UP_STEPS: usize = 100;
 
 fn filter_step(c: &mut Criterion) {
-    let (geometry, start, first, data) = loop_world_data(900, 1);
+    let run = loop_world_data(900, 1);
+    let (geometry, start, first, data) = (&run.geometry, run.start, &run.first, &run.steps);
     let pool = rayon::ThreadPoolBuilder::new().build().expect("thread pool");
     let mut group = c.benchmark_group("filter_step");
     group.sample_size(10);

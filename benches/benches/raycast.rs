@@ -7,8 +7,8 @@
 //! - sonar-like rays (4 m) on a tiled per-particle map (the filter's `OccupancyGrid`), built from the
 //!   same map.
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use crawler_slam_benches::{Bitmap, basement_map_path, grid_queries};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use slam_core::dense_raycast::DenseOccupancy;
 use slam_core::raycast::{OccupancyLookup, cast_ray};
 use slam_core::tile::TilePool;

@@ -73,9 +73,22 @@ pub fn grid_queries(map: &Bitmap) -> Vec<(f64, f64, f64)> {
 /// One recorded step: the command and what the crawler sensed after it.
 pub type RecordedStep = (MotionCommand, Vec<ImuReading>, Vec<SonarReading>);
 
+/// Simulated data to feed a filter: the crawler's geometry and start pose, the IMU and sonar
+/// readings before the first move, and the steps.
+pub struct RecordedRun {
+    /// The crawler's geometry.
+    pub geometry: CrawlerGeometry,
+    /// Where it starts.
+    pub start: Pose2,
+    /// IMU and sonar readings before the first move.
+    pub first: (Vec<ImuReading>, Vec<SonarReading>),
+    /// The steps.
+    pub steps: Vec<RecordedStep>,
+}
+
 /// Runs the simulated crawler along the loop world's trajectory and records `steps` steps, plus
-/// the scan before the first move; returns the geometry and start pose too.
-pub fn loop_world_data(steps: usize, seed: u64) -> (CrawlerGeometry, Pose2, (Vec<ImuReading>, Vec<SonarReading>), Vec<RecordedStep>) {
+/// the scan before the first move.
+pub fn loop_world_data(steps: usize, seed: u64) -> RecordedRun {
     let world = World::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../worlds/loop.toml"))
         .expect("worlds/loop.toml loads");
     let geometry = world.crawler.clone().unwrap_or_default();
@@ -92,5 +105,5 @@ pub fn loop_world_data(steps: usize, seed: u64) -> (CrawlerGeometry, Pose2, (Vec
             (cmd, (0..3).map(|_| crawler.read_imu()).collect(), crawler.read_sonars())
         })
         .collect();
-    (geometry, start, first, data)
+    RecordedRun { geometry, start, first, steps: data }
 }
