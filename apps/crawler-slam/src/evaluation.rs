@@ -56,13 +56,7 @@ pub fn evaluate<S: CrawlerSource>(
         None => Vec::new(),
     };
     let reachable: Vec<(f64, f64)> = match world {
-        Some(w) => {
-            let g = w.geometry();
-            w.reachable_free_cells(&session.source.start_pose(), session.source.geometry().radius_m)
-                .into_iter()
-                .map(|c| g.center_of(c))
-                .collect()
-        }
+        Some(w) => reachable_free_points(w, &session.source.start_pose(), session.source.geometry().radius_m),
         None => Vec::new(),
     };
     let filters = session
@@ -111,6 +105,12 @@ pub fn evaluate<S: CrawlerSource>(
         filters,
         exploration: None,
     }
+}
+
+/// Centres of the true free cells a crawler of `radius_m` can reach from `start`.
+pub fn reachable_free_points(world: &World, start: &Pose2, radius_m: f64) -> Vec<(f64, f64)> {
+    let g = world.geometry();
+    world.reachable_free_cells(start, radius_m).into_iter().map(|c| g.center_of(c)).collect()
 }
 
 /// Share of the given true free points that `map` marks free (0 when there are none).

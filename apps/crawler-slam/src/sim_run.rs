@@ -7,7 +7,7 @@ use explore::{ExploreConfig, ExploreDecision, Explorer};
 use sim::{Operator, RouteConfig, SimCrawler, SimCrawlerConfig, Trajectory, World, generate_route};
 use slam_core::{CrawlerGeometry, FilterConfig, GridConfig, Pose2};
 
-use crate::evaluation::{EvaluationOptions, evaluate};
+use crate::evaluation::{EvaluationOptions, evaluate, reachable_free_points};
 use crate::filter_spec::{FilterSpec, parse_filter_spec};
 use crate::recording::SessionRecorder;
 use crate::report::{ExplorationReport, RunReport};
@@ -244,7 +244,8 @@ impl SimRunPlan {
                         }
                     }
                 }
-                exploration = Some(self.exploration_report(&session, stop, Vec::new()));
+                let reachable = reachable_free_points(&self.world, &self.start, self.geometry.radius_m);
+                exploration = Some(self.exploration_report(&session, stop, Vec::new(), &reachable));
             }
         }
         session.finish_recording()?;
@@ -261,13 +262,7 @@ impl SimRunPlan {
         explorer: &mut Explorer,
         on_step: &mut impl FnMut(),
     ) -> Result<ExplorationReport> {
-        let g = self.world.geometry();
-        let reachable: Vec<(f64, f64)> = self
-            .world
-            .reachable_free_cells(&self.start, self.geometry.radius_m)
-            .into_iter()
-            .map(|c| g.center_of(c))
-            .collect();
+        let reachable = reachable_free_points(&self.world, &self.start, self.geometry.radius_m);
         let mut coverage = Vec::new();
         let mut stop = None;
         while session.commands.len() < self.steps {
@@ -292,7 +287,7 @@ impl SimRunPlan {
             }
         }
         let stop = stop.unwrap_or_else(|| format!("step budget: {} steps used up with frontiers left", self.steps));
-        Ok(self.exploration_report(session, stop, coverage))
+        Ok(self.exploration_report(session, stop, coverage, &reachable))
     }
 
     fn exploration_report(
@@ -300,16 +295,10 @@ impl SimRunPlan {
         session: &Session<SimSource>,
         stop_reason: String,
         coverage: Vec<(usize, f64)>,
+        reachable: &[(f64, f64)],
     ) -> ExplorationReport {
-        let g = self.world.geometry();
-        let reachable: Vec<(f64, f64)> = self
-            .world
-            .reachable_free_cells(&self.start, self.geometry.radius_m)
-            .into_iter()
-            .map(|c| g.center_of(c))
-            .collect();
         let explored_fraction =
-            crate::evaluation::free_fraction(&session.filters[0].filter.best_particle().map, &reachable);
+            crate::evaluation::free_fraction(&session.filters[0].filter.best_particle().map, reachable);
         let mut previous = self.start;
         let mut path_length_m = 0.0;
         for p in session.observations.iter().filter_map(|o| o.truth) {

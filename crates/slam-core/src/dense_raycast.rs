@@ -5,6 +5,7 @@
 //! benchmark map); particle maps change every step and use the tiled grid.
 
 use crate::cell::{Cell, CellGeometry};
+use crate::raycast::axis_start;
 
 /// A static occupancy bitmap padded with a border of obstacles.
 pub struct DenseOccupancy {
@@ -58,19 +59,9 @@ impl DenseOccupancy {
         let res = self.geometry.resolution_m();
         let (dir_y, dir_x) = angle_rad.sin_cos();
         let stride = (self.width + 2) as isize;
-        let (step_x, di_x) = if dir_x > 0.0 { (1, 1isize) } else { (-1, -1isize) };
-        let (step_y, di_y) = if dir_y > 0.0 { (1, stride) } else { (-1, -stride) };
-        let next_boundary = |c: i32, step: i32| (c + i32::from(step > 0)) as f64 * res;
-        let (mut t_max_x, t_delta_x) = if dir_x.abs() < 1e-12 {
-            (f64::INFINITY, f64::INFINITY)
-        } else {
-            ((next_boundary(cell.ix, step_x) - x_m) / dir_x, res / dir_x.abs())
-        };
-        let (mut t_max_y, t_delta_y) = if dir_y.abs() < 1e-12 {
-            (f64::INFINITY, f64::INFINITY)
-        } else {
-            ((next_boundary(cell.iy, step_y) - y_m) / dir_y, res / dir_y.abs())
-        };
+        let (step_x, mut t_max_x, t_delta_x) = axis_start(x_m, cell.ix, dir_x, res);
+        let (step_y, mut t_max_y, t_delta_y) = axis_start(y_m, cell.iy, dir_y, res);
+        let (di_x, di_y) = (step_x as isize, step_y as isize * stride);
         let mut i = self.index(cell) as isize;
         loop {
             let t = if t_max_x < t_max_y {

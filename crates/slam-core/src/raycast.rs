@@ -36,21 +36,8 @@ pub fn cast_ray<G: OccupancyLookup + ?Sized>(grid: &G, x_m: f64, y_m: f64, angle
         return 0.0;
     }
     let (dir_y, dir_x) = angle_rad.sin_cos();
-    let step_x: i32 = if dir_x > 0.0 { 1 } else { -1 };
-    let step_y: i32 = if dir_y > 0.0 { 1 } else { -1 };
-    // Ray parameter t (metres along the ray) at which the next vertical / horizontal cell boundary
-    // is crossed, and how much t grows per cell.
-    let next_boundary = |c: i32, step: i32| (c + i32::from(step > 0)) as f64 * res;
-    let (mut t_max_x, t_delta_x) = if dir_x.abs() < 1e-12 {
-        (f64::INFINITY, f64::INFINITY)
-    } else {
-        ((next_boundary(cell.ix, step_x) - x_m) / dir_x, res / dir_x.abs())
-    };
-    let (mut t_max_y, t_delta_y) = if dir_y.abs() < 1e-12 {
-        (f64::INFINITY, f64::INFINITY)
-    } else {
-        ((next_boundary(cell.iy, step_y) - y_m) / dir_y, res / dir_y.abs())
-    };
+    let (step_x, mut t_max_x, t_delta_x) = axis_start(x_m, cell.ix, dir_x, res);
+    let (step_y, mut t_max_y, t_delta_y) = axis_start(y_m, cell.iy, dir_y, res);
     loop {
         let t = if t_max_x < t_max_y {
             cell.ix += step_x;
@@ -70,6 +57,18 @@ pub fn cast_ray<G: OccupancyLookup + ?Sized>(grid: &G, x_m: f64, y_m: f64, angle
             return t.max(0.0);
         }
     }
+}
+
+/// The traversal's start along one axis: the step direction (+1 or -1), the ray parameter `t`
+/// (metres along the ray) of the first cell boundary crossed, and the growth of `t` per cell.
+#[inline]
+pub(crate) fn axis_start(pos_m: f64, cell_index: i32, dir: f64, res: f64) -> (i32, f64, f64) {
+    let step = if dir > 0.0 { 1 } else { -1 };
+    if dir.abs() < 1e-12 {
+        return (step, f64::INFINITY, f64::INFINITY);
+    }
+    let boundary = (cell_index + i32::from(step > 0)) as f64 * res;
+    (step, (boundary - pos_m) / dir, res / dir.abs())
 }
 
 #[cfg(test)]
