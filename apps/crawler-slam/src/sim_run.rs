@@ -22,6 +22,9 @@ const OPERATOR_MAX_CORRECTION_M: f64 = 0.03;
 /// Largest correction the simulated operator adds to a planned step: rotation in radians (5 deg).
 const OPERATOR_MAX_CORRECTION_RAD: f64 = 0.087;
 
+/// The name of the embedded default world in reports and recordings.
+pub const EMBEDDED_WORLD_NAME: &str = "loop (embedded)";
+
 /// The filter specs used when none are given.
 pub const DEFAULT_FILTER: &str = "likelihood-field:100";
 

@@ -4,7 +4,7 @@
 
 use anyhow::{Context, Result};
 use crawler_io::Replay;
-use sim::World;
+use sim::{World, default_world};
 use std::path::Path;
 
 use crate::cli::ReplayArgs;
@@ -14,6 +14,7 @@ use crate::output_paths::check_output_file;
 use crate::replay_source::ReplaySource;
 use crate::run_config::RunConfig;
 use crate::session::Session;
+use crate::sim_run::EMBEDDED_WORLD_NAME;
 
 /// Runs the subcommand.
 pub fn run(args: ReplayArgs) -> Result<()> {
@@ -42,7 +43,11 @@ pub fn run(args: ReplayArgs) -> Result<()> {
 
     // A simulated run names its world: score the maps against it when it is at hand.
     let world_name = replay.metadata.source.strip_prefix("sim:").unwrap_or(&replay.metadata.source).to_string();
-    let world = Path::new(&world_name).is_file().then(|| World::load(Path::new(&world_name)).ok()).flatten();
+    let world = if world_name == EMBEDDED_WORLD_NAME {
+        Some(default_world())
+    } else {
+        Path::new(&world_name).is_file().then(|| World::load(Path::new(&world_name)).ok()).flatten()
+    };
     let position_only = session.observations.iter().filter_map(|o| o.truth).any(|t| !t.yaw_rad.is_finite());
     let options = EvaluationOptions { position_only_truth: position_only };
     let report = evaluate(&session, &world_name, world.as_ref(), seed, &options);

@@ -11,7 +11,7 @@ use crate::output_paths::check_output_file;
 use crate::run_archive::new_run_dir;
 use crate::run_config::RunConfig;
 use crate::run_output::write_run_folder;
-use crate::sim_run::{Drive, PlanInputs, SimRunPlan};
+use crate::sim_run::{Drive, EMBEDDED_WORLD_NAME, PlanInputs, SimRunPlan};
 
 /// Runs the subcommand.
 pub fn run(args: SimArgs) -> Result<()> {
@@ -29,7 +29,7 @@ pub fn run(args: SimArgs) -> Result<()> {
             World::load(path).with_context(|| format!("loading world {}", path.display()))?,
             path.display().to_string(),
         ),
-        None => (default_world(), "loop (embedded)".to_string()),
+        None => (default_world(), EMBEDDED_WORLD_NAME.to_string()),
     };
     let trajectory = match &args.trajectory {
         Some(path) => Some(Trajectory::load(path).with_context(|| format!("loading trajectory {}", path.display()))?),
