@@ -2,7 +2,7 @@
 
 use crate::world::World;
 use slam_core::{Cell, CrawlerGeometry, Pose2};
-use std::collections::{BTreeSet, VecDeque};
+use std::collections::BTreeSet;
 
 impl World {
     /// The solid cells the sonars could sense from the poses of `path`: every cell that is the
@@ -36,34 +36,14 @@ impl World {
             !self.is_occupied(c) && !self.disk_collides(x, y, radius_m)
         };
         let s = g.cell_of(start.x_m, start.y_m);
-        let Some(si) = b.index(s) else {
-            return Vec::new();
-        };
-        if !fits(s) {
+        if b.index(s).is_none() || !fits(s) {
             return Vec::new();
         }
-        let mut seen = vec![false; b.len()];
-        seen[si] = true;
-        let mut queue = VecDeque::from([s]);
         let mut out = Vec::new();
-        while let Some(c) = queue.pop_front() {
+        b.breadth_first(s, fits, |c| {
             out.push(c);
-            for n in [
-                Cell::new(c.ix + 1, c.iy),
-                Cell::new(c.ix - 1, c.iy),
-                Cell::new(c.ix, c.iy + 1),
-                Cell::new(c.ix, c.iy - 1),
-            ] {
-                if let Some(i) = b.index(n)
-                    && !seen[i]
-                {
-                    seen[i] = true;
-                    if fits(n) {
-                        queue.push_back(n);
-                    }
-                }
-            }
-        }
+            false
+        });
         out.sort();
         out
     }

@@ -2,7 +2,6 @@
 
 use crate::world::World;
 use slam_core::{Cell, Pose2};
-use std::collections::VecDeque;
 
 impl World {
     /// The start pose by the project's rule: an explicit `override_pose` wins; then the world's own
@@ -40,28 +39,8 @@ impl World {
         let o = self.geometry().cell_of(0.0, 0.0);
         let max = b.max();
         let start = Cell::new(o.ix.clamp(b.min.ix, max.ix), o.iy.clamp(b.min.iy, max.iy));
-        let mut seen = vec![false; b.len()];
-        let mut queue = VecDeque::from([start]);
-        seen[b.index(start)?] = true;
-        while let Some(c) = queue.pop_front() {
-            if pred(c) {
-                return Some(c);
-            }
-            for n in [
-                Cell::new(c.ix + 1, c.iy),
-                Cell::new(c.ix - 1, c.iy),
-                Cell::new(c.ix, c.iy + 1),
-                Cell::new(c.ix, c.iy - 1),
-            ] {
-                if let Some(i) = b.index(n)
-                    && !seen[i]
-                {
-                    seen[i] = true;
-                    queue.push_back(n);
-                }
-            }
-        }
-        None
+        b.index(start)?;
+        b.breadth_first(start, |_| true, pred)
     }
 }
 

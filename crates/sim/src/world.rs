@@ -66,6 +66,42 @@ pub struct CellBounds {
 }
 
 impl CellBounds {
+    /// Breadth-first search over the 4-neighbours inside the bounds, from `start` (which must be
+    /// inside): every reached cell is passed to `visit` in BFS order, and the search stops at the
+    /// first one for which `visit` returns true (that cell is returned). Neighbours are entered
+    /// only when `enter` allows it.
+    pub fn breadth_first(
+        &self,
+        start: Cell,
+        enter: impl Fn(Cell) -> bool,
+        mut visit: impl FnMut(Cell) -> bool,
+    ) -> Option<Cell> {
+        let mut seen = vec![false; self.len()];
+        seen[self.index(start)?] = true;
+        let mut queue = std::collections::VecDeque::from([start]);
+        while let Some(c) = queue.pop_front() {
+            if visit(c) {
+                return Some(c);
+            }
+            for n in [
+                Cell::new(c.ix + 1, c.iy),
+                Cell::new(c.ix - 1, c.iy),
+                Cell::new(c.ix, c.iy + 1),
+                Cell::new(c.ix, c.iy - 1),
+            ] {
+                if let Some(i) = self.index(n)
+                    && !seen[i]
+                {
+                    seen[i] = true;
+                    if enter(n) {
+                        queue.push_back(n);
+                    }
+                }
+            }
+        }
+        None
+    }
+
     /// The upper-right cell (inclusive).
     pub fn max(&self) -> Cell {
         Cell::new(self.min.ix + self.width as i32 - 1, self.min.iy + self.height as i32 - 1)
