@@ -17,11 +17,12 @@
 //! F1 0.34 against 0.67. `scripts/wall_erasure_figure.py` draws both maps into
 //! `docs/figures/wall-erasure.png`.
 
+use crate::angle::angle_diff_rad;
 use crate::cell::Cell;
 use crate::occupancy_grid::OccupancyGrid;
 use crate::pose::Pose2;
 use crate::sensors::{SonarMount, SonarReading};
-use crate::tile::TilePool;
+use crate::tile::{TILE_CELLS, TILE_SHIFT, TILE_SIDE, TilePool};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the inverse sonar model.
@@ -102,50 +103,236 @@ impl InverseSonarModel {
         let (s, c) = world_from_sensor.yaw_rad.sin_cos();
         let (ox, oy) = (world_from_sensor.x_m, world_from_sensor.y_m);
 
-        // Bounding box of the cone: apex, both arc ends and the arc's middle.
+        // Bounding box of the cone: apex, both arc ends, and the arc's extremes along the world
+        // axes that fall inside the cone (without them an arc crossing an axis direction was cut).
         let mut lo = (ox, oy);
         let mut hi = (ox, oy);
-        for a in [-half, 0.0, half] {
-            let (sa, ca) = (world_from_sensor.yaw_rad + a).sin_cos();
+        let mut extend = |sa: f64, ca: f64| {
             let (x, y) = (ox + reach_m * ca, oy + reach_m * sa);
             lo = (lo.0.min(x), lo.1.min(y));
             hi = (hi.0.max(x), hi.1.max(y));
+        };
+        for a in [-half, half] {
+            let (sa, ca) = (world_from_sensor.yaw_rad + a).sin_cos();
+            extend(sa, ca);
+        }
+        for (sa, ca) in [(0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0)] {
+            if angle_diff_rad(f64::atan2(sa, ca), world_from_sensor.yaw_rad).abs() <= half {
+                extend(sa, ca);
+            }
         }
         let geometry = *grid.geometry();
         let min = geometry.cell_of(lo.0, lo.1);
         let max = geometry.cell_of(hi.0, hi.1);
         grid.reserve_cells(min, max);
 
-        for iy in min.iy..=max.iy {
-            for ix in min.ix..=max.ix {
-                let cell = Cell::new(ix, iy);
-                let (cx, cy) = geometry.center_of(cell);
-                let (dx, dy) = (cx - ox, cy - oy);
-                // Coordinates in the sensor frame: along the axis and across it.
-                let along = c * dx + s * dy;
-                let across = (-s * dx + c * dy).abs();
-                if along <= 0.0 || across > along * tan_half {
-                    continue;
+        let test = ConeCellTest {
+            ox,
+            sin: s,
+            cos: c,
+            tan_half,
+            tan_free,
+            resolution_m: geometry.resolution_m(),
+            echo_m,
+            reach_m,
+            half_depth_m: self.half_depth_m,
+            occupied: self.occupied,
+            free: self.free,
+        };
+        let span = ConeRowSpan::new(world_from_sensor.yaw_rad, half, reach_m, geometry.resolution_m());
+        // Tile by tile, and within a tile only over the cells of each row the cone can reach: the
+        // per-cell test below is the model's definition; the spans only skip cells it would reject,
+        // and the tiles batch the lookup and copy-on-write (once per tile, not per cell).
+        let mut deltas = [0.0f32; TILE_CELLS];
+        let side = TILE_SIDE as usize;
+        for tile_y in (min.iy >> TILE_SHIFT)..=(max.iy >> TILE_SHIFT) {
+            let row0 = tile_y << TILE_SHIFT;
+            let mut spans = [None; TILE_SIDE as usize];
+            let (mut cols_lo, mut cols_hi) = (i32::MAX, i32::MIN);
+            for iy in min.iy.max(row0)..=max.iy.min(row0 + TILE_SIDE - 1) {
+                let dy = geometry.center_of(Cell::new(0, iy)).1 - oy;
+                let cells = span.cells(ox, dy, min.ix, max.ix);
+                if let Some((lo, hi)) = cells {
+                    (cols_lo, cols_hi) = (cols_lo.min(lo), cols_hi.max(hi));
+                    spans[(iy - row0) as usize] = Some((dy, lo, hi));
                 }
-                let r = dx.hypot(dy);
-                if r > reach_m {
-                    continue;
+            }
+            if cols_lo > cols_hi {
+                continue;
+            }
+            for tile_x in (cols_lo >> TILE_SHIFT)..=(cols_hi >> TILE_SHIFT) {
+                let col0 = tile_x << TILE_SHIFT;
+                // The rows of this tile the cone touches: only those are written back.
+                let (mut first_row, mut last_row) = (side, 0);
+                for (ly, row_span) in spans.iter().enumerate() {
+                    let Some((dy, lo, hi)) = *row_span else {
+                        continue;
+                    };
+                    let (lo, hi) = (lo.max(col0), hi.min(col0 + TILE_SIDE - 1));
+                    if lo <= hi {
+                        let row = ly * side + (lo - col0) as usize;
+                        if test.row(lo, dy, &mut deltas[row..row + (hi - lo + 1) as usize]) {
+                            (first_row, last_row) = (first_row.min(ly), ly);
+                        }
+                    }
                 }
-                let near_axis = across <= along * tan_free;
-                let delta = match echo_m {
-                    Some(z) if (r - z).abs() <= self.half_depth_m => self.occupied,
-                    Some(_) | None if near_axis => self.free,
-                    _ => continue,
-                };
-                grid.add_log_odds(cell, delta, pool);
+                if first_row <= last_row {
+                    let rows = &mut deltas[first_row * side..(last_row + 1) * side];
+                    grid.add_log_odds_tile_rows(tile_x, tile_y, first_row, rows, pool);
+                    rows.fill(0.0);
+                }
             }
         }
+    }
+}
+
+/// The model's per-cell test: a cell whose centre lies inside the cone (`along > 0`,
+/// `across <= along * tan(half)`, `r <= reach`) gains `occupied` on the arc (`|r - z| <= depth/2`)
+/// and `free` short of it when near the axis (`across <= along * tan(free part)`).
+struct ConeCellTest {
+    ox: f64,
+    sin: f64,
+    cos: f64,
+    tan_half: f64,
+    tan_free: f64,
+    resolution_m: f64,
+    echo_m: Option<f64>,
+    reach_m: f64,
+    half_depth_m: f64,
+    occupied: f32,
+    free: f32,
+}
+
+/// Relative distance of `r^2` to a range threshold below which [`ConeCellTest::row`] recomputes
+/// the row with the exact `r`.
+const RANGE_TIE_TOLERANCE: f64 = 1e-9;
+
+impl ConeCellTest {
+    /// Writes the increments of the cells `ix_lo ..` of the row whose centres lie `dy` above the
+    /// apex into `out` (one per cell, 0 for untouched cells); true when any is non-zero.
+    ///
+    /// The range tests compare `r^2` with squared thresholds, without branches, so that the loop
+    /// vectorizes (the per-cell `hypot` alone was 10 % of a filter step). A row where some `r^2`
+    /// lies within a relative 1e-9 of a threshold is redone by [`Self::row_exact`], so the result
+    /// is always the same as the definition's.
+    #[inline]
+    fn row(&self, ix_lo: i32, dy: f64, out: &mut [f32]) -> bool {
+        let reach_sq = self.reach_m * self.reach_m;
+        let arc_start = self.echo_m.map_or(f64::INFINITY, |z| z - self.half_depth_m);
+        // No echo: no arc. An arc reaching back to the sensor: everything in reach is on it.
+        let arc_start_sq = if arc_start <= 0.0 { -1.0 } else { arc_start * arc_start };
+        let tie_arc = if arc_start > 0.0 && arc_start.is_finite() { arc_start_sq } else { f64::NAN };
+        let (mut any, mut tie) = (false, false);
+        for (k, out) in out.iter_mut().enumerate() {
+            let dx = ((ix_lo + k as i32) as f64 + 0.5) * self.resolution_m - self.ox;
+            let along = self.cos * dx + self.sin * dy;
+            let across = (-self.sin * dx + self.cos * dy).abs();
+            let r_sq = dx * dx + dy * dy;
+            let near = |t: f64| (r_sq - t).abs() <= RANGE_TIE_TOLERANCE * t;
+            tie |= near(reach_sq) | near(tie_arc);
+            let inside = (along > 0.0) & (across <= along * self.tan_half) & (r_sq <= reach_sq);
+            let delta = if r_sq >= arc_start_sq {
+                self.occupied
+            } else if across <= along * self.tan_free {
+                self.free
+            } else {
+                0.0
+            };
+            *out = if inside { delta } else { 0.0 };
+            any |= *out != 0.0;
+        }
+        if tie { self.row_exact(ix_lo, dy, out) } else { any }
+    }
+
+    /// [`Self::row`] by the definition, with `r = hypot(dx, dy)` for every cell.
+    #[cold]
+    fn row_exact(&self, ix_lo: i32, dy: f64, out: &mut [f32]) -> bool {
+        let mut any = false;
+        for (k, out) in out.iter_mut().enumerate() {
+            let dx = ((ix_lo + k as i32) as f64 + 0.5) * self.resolution_m - self.ox;
+            let along = self.cos * dx + self.sin * dy;
+            let across = (-self.sin * dx + self.cos * dy).abs();
+            let r = dx.hypot(dy);
+            *out = 0.0;
+            if along <= 0.0 || across > along * self.tan_half || r > self.reach_m {
+                continue;
+            }
+            *out = match self.echo_m {
+                Some(z) if (r - z).abs() <= self.half_depth_m => self.occupied,
+                _ if across <= along * self.tan_free => self.free,
+                _ => 0.0,
+            };
+            any |= *out != 0.0;
+        }
+        any
+    }
+}
+
+/// The cells of one grid row whose centres may lie inside a cone (apex at the sensor, half opening
+/// `half`, radius `reach`): the row's chord through the disc, narrowed by the cone's two edges. It
+/// is conservative (one cell wider on each side than the exact chord), never exact: cells in the
+/// span still go through the per-cell test.
+struct ConeRowSpan {
+    /// The cone's two edges as half-planes `a * dx >= b * dy`, one `(a, b)` per edge.
+    edges: [(f64, f64); 2],
+    /// False for cones of 180 degrees or more, where only the disc bounds the row.
+    use_edges: bool,
+    reach_sq: f64,
+    inv_resolution: f64,
+}
+
+impl ConeRowSpan {
+    fn new(yaw_rad: f64, half_rad: f64, reach_m: f64, resolution_m: f64) -> Self {
+        // A point d lies between the edges when it is right of the left edge e1 (cross(e1, d) <= 0,
+        // i.e. e1y * dx >= e1x * dy) and left of the right edge e2 (cross(e2, d) >= 0, i.e.
+        // -e2y * dx >= -e2x * dy). Stored as (a, b) for a * dx >= b * dy.
+        let (s1, c1) = (yaw_rad + half_rad).sin_cos();
+        let (s2, c2) = (yaw_rad - half_rad).sin_cos();
+        Self {
+            edges: [(s1, c1), (-s2, -c2)],
+            // Two half-planes describe the cone only when it is narrower than a half plane.
+            use_edges: half_rad < 0.49 * std::f64::consts::PI,
+            reach_sq: reach_m * reach_m,
+            inv_resolution: 1.0 / resolution_m,
+        }
+    }
+
+    /// The inclusive column range, within `[ix_min, ix_max]`, of the row whose centres are `dy`
+    /// above the apex at x = `ox`; `None` when the row misses the cone.
+    fn cells(&self, ox: f64, dy: f64, ix_min: i32, ix_max: i32) -> Option<(i32, i32)> {
+        // A margin of one cell in metres, squared, keeps rows the disc only grazes.
+        let margin = 1.0 / self.inv_resolution;
+        let half_chord_sq = self.reach_sq - dy * dy + 2.0 * margin * self.reach_sq.sqrt();
+        if half_chord_sq < 0.0 {
+            return None;
+        }
+        let half_chord = half_chord_sq.sqrt();
+        let (mut lo, mut hi) = (-half_chord, half_chord);
+        if self.use_edges {
+            for &(a, b) in &self.edges {
+                // a * dx >= b * dy: a lower bound on dx when a > 0, an upper bound when a < 0; an
+                // edge nearly parallel to the row gives no usable bound (the disc's chord does).
+                if a > 1e-9 {
+                    lo = lo.max(b * dy / a);
+                } else if a < -1e-9 {
+                    hi = hi.min(b * dy / a);
+                }
+            }
+        }
+        if lo > hi + 2.0 * margin {
+            return None;
+        }
+        // Centre (ix + 0.5) * res - ox within [lo, hi], widened by a cell on each side.
+        let ix_lo = ((ox + lo) * self.inv_resolution - 1.5).floor().max(ix_min as f64);
+        let ix_hi = ((ox + hi) * self.inv_resolution + 0.5).ceil().min(ix_max as f64);
+        (ix_lo <= ix_hi).then_some((ix_lo as i32, ix_hi as i32))
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cell::CellGeometry;
     use crate::occupancy_grid::GridConfig;
 
     fn setup() -> (OccupancyGrid, InverseSonarModel, SonarMount, TilePool) {
@@ -209,6 +396,89 @@ mod tests {
             .filter(|&c| g.log_odds(c) > 0.0)
             .count();
         assert_eq!(marked, 0, "a no-echo reading never marks a wall");
+    }
+
+    /// The model's definition, cell by cell over the cone's bounding box (the first
+    /// implementation): the row spans, tile segments and square-free range tests must give the
+    /// very same grid.
+    fn reference_integrate(
+        model: &InverseSonarModel,
+        grid: &mut OccupancyGrid,
+        pose: &Pose2,
+        mount: &SonarMount,
+        reading: SonarReading,
+        pool: &TilePool,
+    ) {
+        let echo_m = reading.range_m().filter(|&z| z < mount.max_range_m);
+        let reach_m = match echo_m {
+            Some(z) => z + model.half_depth_m,
+            None => model.no_echo_clear_m.min(mount.max_range_m),
+        };
+        if reach_m <= 0.0 {
+            return;
+        }
+        let half = mount.half_opening_rad();
+        let (tan_half, tan_free) = (half.tan(), (half * model.free_cone_fraction).tan());
+        let (s, c) = pose.yaw_rad.sin_cos();
+        let geometry = *grid.geometry();
+        let min = geometry.cell_of(pose.x_m - reach_m, pose.y_m - reach_m);
+        let max = geometry.cell_of(pose.x_m + reach_m, pose.y_m + reach_m);
+        grid.reserve_cells(min, max);
+        for iy in min.iy..=max.iy {
+            for ix in min.ix..=max.ix {
+                let cell = Cell::new(ix, iy);
+                let (cx, cy) = geometry.center_of(cell);
+                let (dx, dy) = (cx - pose.x_m, cy - pose.y_m);
+                let along = c * dx + s * dy;
+                let across = (-s * dx + c * dy).abs();
+                if along <= 0.0 || across > along * tan_half || dx.hypot(dy) > reach_m {
+                    continue;
+                }
+                let r = dx.hypot(dy);
+                let delta = match echo_m {
+                    Some(z) if (r - z).abs() <= model.half_depth_m => model.occupied,
+                    Some(_) | None if across <= along * tan_free => model.free,
+                    _ => continue,
+                };
+                grid.add_log_odds(cell, delta, pool);
+            }
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(400))]
+        #[test]
+        fn row_spans_match_the_cell_by_cell_definition(
+            x in -3.0f64..3.0, y in -3.0f64..3.0, yaw in -7.0f64..7.0,
+            range in 0.0f64..4.5, no_echo in proptest::bool::ANY,
+            opening_deg in 5.0f64..120.0, fraction in 0.0f64..=1.0, depth in 0.0f64..0.3,
+            resolution in proptest::sample::select(vec![0.025, 0.05, 0.1]),
+        ) {
+            let model = InverseSonarModel::new(&InverseSonarConfig {
+                free_cone_fraction: fraction,
+                obstacle_depth_m: depth,
+                ..InverseSonarConfig::default()
+            });
+            let mount = SonarMount { opening_rad: opening_deg.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
+            let reading = if no_echo { SonarReading::NoEcho } else { SonarReading::Echo { range_m: range } };
+            let config = GridConfig { resolution_m: resolution, ..GridConfig::default() };
+            let pool = TilePool::new(64);
+            let pose = Pose2::new(x, y, yaw);
+            let (mut fast, mut slow) = (OccupancyGrid::new(&config), OccupancyGrid::new(&config));
+            // Twice, so that the second pass also meets clamped cells.
+            for _ in 0..2 {
+                model.integrate(&mut fast, &pose, &mount, reading, &pool);
+                reference_integrate(&model, &mut slow, &pose, &mount, reading, &pool);
+            }
+            let g = CellGeometry::new(resolution);
+            let (lo, hi) = (g.cell_of(x - 5.0, y - 5.0), g.cell_of(x + 5.0, y + 5.0));
+            for iy in lo.iy..=hi.iy {
+                for ix in lo.ix..=hi.ix {
+                    let cell = Cell::new(ix, iy);
+                    proptest::prop_assert_eq!(fast.log_odds(cell).to_bits(), slow.log_odds(cell).to_bits(), "cell {:?}", cell);
+                }
+            }
+        }
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! copy-on-write between particles.
 
 use crate::cell::{Cell, CellGeometry};
-use crate::tile::{TILE_SHIFT, TILE_SIDE, Tile, TilePool};
+use crate::tile::{TILE_CELLS, TILE_SHIFT, TILE_SIDE, Tile, TilePool};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -213,6 +213,45 @@ impl OccupancyGrid {
         true
     }
 
+    /// Adds `deltas[(ly - first_row) * TILE_SIDE + lx]` to the cells `(lx, ly)` of rows
+    /// `first_row ..` of tile `(tile_x, tile_y)` (tile coordinates: cell `ix >> TILE_SHIFT`;
+    /// `deltas` holds whole rows), clamped like [`add_log_odds`](Self::add_log_odds); zero entries
+    /// leave their cells as they are. The tile must lie inside a reserved rectangle and the rows
+    /// inside the tile (else nothing is written and `false` is returned). The tile is looked up and
+    /// made unique once for all its cells: that check is an atomic operation on memory shared
+    /// between threads, too dear to pay per cell in the map update.
+    #[inline]
+    pub fn add_log_odds_tile_rows(
+        &mut self,
+        tile_x: i32,
+        tile_y: i32,
+        first_row: usize,
+        deltas: &[f32],
+        pool: &TilePool,
+    ) -> bool {
+        let start = first_row * TILE_SIDE as usize;
+        if !deltas.len().is_multiple_of(TILE_SIDE as usize) || start + deltas.len() > TILE_CELLS {
+            return false;
+        }
+        let Some((slot, _)) = self.slot_of(Cell::new(tile_x << TILE_SHIFT, tile_y << TILE_SHIFT)) else {
+            return false;
+        };
+        let entry = &mut self.tiles[slot];
+        let tile = match entry {
+            Some(tile) => tile,
+            None => entry.insert(pool.unknown()),
+        };
+        if Arc::get_mut(tile).is_none() {
+            *tile = pool.copy_of(tile);
+        }
+        let tile = Arc::get_mut(tile).expect("tile is unique after copy-on-write");
+        let (lo, hi) = (self.min_log_odds, self.max_log_odds);
+        for (v, &delta) in tile.log_odds[start..start + deltas.len()].iter_mut().zip(deltas) {
+            *v = (*v + delta).clamp(lo, hi);
+        }
+        true
+    }
+
     /// Sets a cell's log-odds directly (clamped), growing the grid if needed. For building maps by
     /// hand in tests and for importing; the filter uses [`add_log_odds`](Self::add_log_odds).
     pub fn set_log_odds(&mut self, cell: Cell, value: f32, pool: &TilePool) {
@@ -372,6 +411,67 @@ mod tests {
         assert_eq!(pool.len(), 1);
         assert_eq!(c.log_odds(Cell::new(0, 0)), 0.0);
         assert_eq!(c.log_odds(Cell::new(5, 5)), 0.25);
+    }
+
+    #[test]
+    fn tile_update_equals_cell_updates() {
+        let pool = TilePool::new(8);
+        let mut a = grid();
+        let mut b = grid();
+        for g in [&mut a, &mut b] {
+            g.reserve_cells(Cell::new(-40, -40), Cell::new(40, 40));
+            g.set_log_odds(Cell::new(-13, -15), 3.0, &pool);
+            g.set_log_odds(Cell::new(-12, -15), 3.0, &pool);
+        }
+        // Tile (-1, -1) holds cells -16..=-1 on both axes; local (lx, ly) = (ix + 16, iy + 16).
+        let mut deltas = [0.0; TILE_CELLS];
+        for (ix, iy, d) in [(-14, -15, 0.5), (-13, -15, -0.25), (-12, -15, 1.0), (-1, -1, -0.4), (-16, -16, 0.9)] {
+            deltas[((iy + 16) * TILE_SIDE + ix + 16) as usize] = d;
+            b.add_log_odds(Cell::new(ix, iy), d, &pool);
+        }
+        assert!(a.add_log_odds_tile_rows(-1, -1, 0, &deltas, &pool));
+        for iy in -20..4 {
+            for ix in -20..4 {
+                let c = Cell::new(ix, iy);
+                assert_eq!(a.log_odds(c), b.log_odds(c), "cell {c:?}");
+            }
+        }
+        assert_eq!(a.log_odds(Cell::new(-13, -15)), 2.75);
+        assert_eq!(a.log_odds(Cell::new(-12, -15)), 3.5, "clamped");
+        assert_eq!(a.log_odds(Cell::new(-1, -1)), -0.4);
+        // Rows 1..=2 only: row 0's entries are not applied.
+        let mut c = grid();
+        c.reserve_cells(Cell::new(0, 0), Cell::new(15, 15));
+        let rows = [0.5; 2 * TILE_SIDE as usize];
+        assert!(c.add_log_odds_tile_rows(0, 0, 1, &rows, &pool));
+        assert_eq!(
+            (c.log_odds(Cell::new(3, 0)), c.log_odds(Cell::new(3, 1)), c.log_odds(Cell::new(3, 2))),
+            (0.0, 0.5, 0.5)
+        );
+        assert_eq!(c.log_odds(Cell::new(3, 3)), 0.0);
+        // Outside the reserved rectangle, past the tile's last row, or not whole rows: refused.
+        assert!(!a.add_log_odds_tile_rows(400, 0, 0, &deltas, &pool));
+        assert!(!c.add_log_odds_tile_rows(0, 0, 15, &rows, &pool));
+        assert!(!c.add_log_odds_tile_rows(0, 0, 0, &rows[..5], &pool));
+        assert_eq!(a.tile_count(), b.tile_count());
+    }
+
+    #[test]
+    fn tile_update_copies_a_shared_tile_and_leaves_the_original() {
+        let pool = TilePool::new(8);
+        let mut a = grid();
+        a.set_log_odds(Cell::new(1, 1), 1.0, &pool);
+        let mut b = grid();
+        b.assign_from(&a, &pool);
+        let mut deltas = [0.0; TILE_CELLS];
+        deltas[(TILE_SIDE + 1) as usize] = 0.5;
+        deltas[TILE_SIDE as usize] = 0.5;
+        assert!(b.add_log_odds_tile_rows(0, 0, 0, &deltas, &pool));
+        assert_eq!(a.log_odds(Cell::new(1, 1)), 1.0);
+        assert_eq!(a.log_odds(Cell::new(0, 1)), 0.0);
+        assert_eq!(b.log_odds(Cell::new(1, 1)), 1.5);
+        assert_eq!(b.log_odds(Cell::new(0, 1)), 0.5);
+        assert!(!a.shares_tile_with(&b, Cell::new(0, 1)));
     }
 
     #[test]
