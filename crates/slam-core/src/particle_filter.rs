@@ -198,6 +198,33 @@ pub struct ParticleFilter {
     last: Option<StepSummary>,
 }
 
+/// A copy that continues exactly as the original would: the same particles, weights, step counter,
+/// IMU reference and random streams, so that stepping both on the same data gives bit-identical
+/// results. The particles' maps share every tile with the original (copy-on-write: the first write
+/// on either side copies just that tile), so a clone costs the particle vectors, not the cells. The
+/// clone starts with an empty tile pool of the same capacity (the pool only saves allocations).
+impl Clone for ParticleFilter {
+    fn clone(&self) -> Self {
+        Self {
+            config: self.config.clone(),
+            geometry: self.geometry.clone(),
+            seed: self.seed,
+            step: self.step,
+            particles: self.particles.clone(),
+            spare: self.spare.clone(),
+            weights: self.weights.clone(),
+            cumulative: self.cumulative.clone(),
+            indices: self.indices.clone(),
+            pool: TilePool::new(self.pool.capacity()),
+            motion: self.motion.clone(),
+            imu: self.imu.clone(),
+            sensor_model: self.sensor_model.clone(),
+            inverse_sonar: self.inverse_sonar.clone(),
+            last: self.last,
+        }
+    }
+}
+
 impl ParticleFilter {
     /// A filter with all particles at `start` (the true start pose, by convention: the map frame is
     /// where the robot starts), empty maps, and equal weights.

@@ -41,6 +41,11 @@ impl TilePool {
         Self { spare: ArrayQueue::new(capacity.max(1)) }
     }
 
+    /// Most spare tiles the pool keeps.
+    pub fn capacity(&self) -> usize {
+        self.spare.capacity()
+    }
+
     /// Number of spare tiles held now.
     pub fn len(&self) -> usize {
         self.spare.len()

@@ -4,7 +4,9 @@
 mod common;
 
 use slam_core::metrics::trajectory_errors;
-use slam_core::{CrawlerGeometry, FilterConfig, ImuReading, MotionCommand, ParticleFilter, Pose2, SensorModelKind};
+use slam_core::{
+    Cell, CrawlerGeometry, FilterConfig, ImuReading, MotionCommand, ParticleFilter, Pose2, SensorModelKind,
+};
 
 struct Run {
     truth: Vec<Pose2>,
@@ -80,4 +82,53 @@ fn identical_estimates_for_one_and_two_threads() {
         let c = run(model, 50, 2, 10);
         assert_ne!(a.estimate, c.estimate, "another seed gives another run");
     }
+}
+
+/// Every cell of two maps over the union of what they wrote, bit for bit.
+fn same_map(a: &slam_core::OccupancyGrid, b: &slam_core::OccupancyGrid) -> bool {
+    let (Some((a0, a1)), Some((b0, b1))) = (a.written_bounds(), b.written_bounds()) else {
+        return a.written_bounds() == b.written_bounds();
+    };
+    let (x0, y0, x1, y1) = (a0.ix.min(b0.ix), a0.iy.min(b0.iy), a1.ix.max(b1.ix), a1.iy.max(b1.iy));
+    (y0..=y1).all(|iy| {
+        (x0..=x1).all(|ix| a.log_odds(Cell::new(ix, iy)).to_bits() == b.log_odds(Cell::new(ix, iy)).to_bits())
+    })
+}
+
+/// A clone continues exactly as the original (the replay timeline's checkpoints rely on it), and
+/// the two never see each other's writes although their maps share tiles.
+#[test]
+fn a_clone_continues_exactly_as_the_original() {
+    let room = common::Room::new(2.0, 1.5);
+    let geometry = CrawlerGeometry::default();
+    let config = FilterConfig { particles: 40, ..FilterConfig::default() };
+    let start = Pose2::new(-0.5, -0.5, 0.0);
+    let mut original = ParticleFilter::new(config, geometry.clone(), start, 4).unwrap();
+    let mut truth = start;
+    let mut sonar = Vec::new();
+    common::read(&room, &truth, &geometry, &mut sonar);
+    original.integrate_first_scan(&[], &sonar);
+    let mut inputs = Vec::new();
+    for step in 0..140 {
+        let cmd = common::command(step);
+        truth = cmd.apply(&truth);
+        common::read(&room, &truth, &geometry, &mut sonar);
+        inputs.push((cmd, sonar.clone()));
+    }
+    for (cmd, sonar) in &inputs[..60] {
+        original.step(cmd, &[], sonar);
+    }
+    let mut clone = original.clone();
+    // The clone runs ahead first: if it wrote into a shared tile, the original would see it.
+    let ahead: Vec<_> = inputs[60..].iter().map(|(cmd, sonar)| clone.step(cmd, &[], sonar)).collect();
+    let behind: Vec<_> = inputs[60..].iter().map(|(cmd, sonar)| original.step(cmd, &[], sonar)).collect();
+    assert_eq!(ahead, behind);
+    assert_eq!(clone.steps(), original.steps());
+    assert_eq!(clone.weights(), original.weights());
+    for (a, b) in clone.particles().iter().zip(original.particles()) {
+        assert_eq!(a.pose, b.pose);
+        assert_eq!(a.log_weight.to_bits(), b.log_weight.to_bits());
+        assert!(same_map(&a.map, &b.map));
+    }
+    assert!(ahead.iter().any(|s| s.resampled), "the run resampled (maps were shared and rewritten)");
 }
