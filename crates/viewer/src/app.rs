@@ -43,7 +43,9 @@ pub fn ui(ui: &mut Ui, snapshot: &Snapshot, state: &mut ViewerState) -> Vec<User
             map_panel(&mut cols[1], snapshot, state, &mut events);
         });
     });
-    keyboard(ui, state, &mut events);
+    if !snapshot.is_replay() {
+        keyboard(ui, state, &mut events);
+    }
     events
 }
 
@@ -97,6 +99,66 @@ fn controls(ui: &mut Ui, snapshot: &Snapshot, state: &mut ViewerState, events: &
             ui.label(egui::RichText::new(&snapshot.status).italics());
         }
     });
+    if !snapshot.is_replay() {
+        drive_controls(ui, snapshot, state, events);
+    }
+    ui.horizontal_wrapped(|ui| {
+        let names: Vec<&str> = snapshot.filters.iter().map(|f| f.name.as_str()).collect();
+        let current = names.get(state.selected_filter).copied().unwrap_or("none");
+        egui::ComboBox::from_label("Filter").selected_text(current).show_ui(ui, |ui| {
+            for (i, name) in names.iter().enumerate() {
+                if ui.selectable_label(i == state.selected_filter, *name).clicked() && i != state.selected_filter {
+                    state.selected_filter = i;
+                    events.push(UserEvent::SelectFilter(i));
+                }
+            }
+        });
+        if let Some(f) = snapshot.filters.get(state.selected_filter) {
+            let e = f.estimate;
+            ui.label(format!(
+                "estimate ({:.2}, {:.2}) m, {:.1}°  ·  N_eff {:.0}/{}",
+                e.x_m,
+                e.y_m,
+                e.yaw_rad.to_degrees(),
+                f.n_eff.last().copied().unwrap_or(f.particle_count as f64),
+                f.particle_count
+            ));
+        }
+        let editable = !snapshot.is_replay();
+        if editable && (!snapshot.world.doors.is_empty() || !snapshot.world.obstacles.is_empty()) {
+            ui.separator();
+            ui.label("World:");
+            for door in &snapshot.world.doors {
+                let label =
+                    if door.open { format!("Close door {}", door.id) } else { format!("Open door {}", door.id) };
+                if ui.button(label).clicked() {
+                    events.push(UserEvent::ToggleDoor(door.id.clone()));
+                }
+            }
+            if !snapshot.world.obstacles.is_empty() {
+                ui.label(egui::RichText::new("drag an obstacle to move it").weak());
+            }
+        }
+        let go_to = if editable { "· click the map to go there " } else { "" };
+        ui.label(egui::RichText::new(format!("{go_to}· drag to pan, scroll to zoom, double-click to fit")).weak());
+    });
+    if let Some(replay) = snapshot.replay {
+        ui.horizontal(|ui| {
+            ui.label("Timeline:");
+            let slider = egui::Slider::new(&mut state.seek_step, 0..=replay.length).text("step");
+            let response = ui.add(slider);
+            if response.changed() {
+                events.push(UserEvent::Seek(state.seek_step));
+            } else if !response.dragged() {
+                state.seek_step = snapshot.step.min(replay.length);
+            }
+        });
+    }
+    ui.add_space(2.0);
+}
+
+/// The row that drives the crawler: teleoperation, trajectories, exploration (not in a replay).
+fn drive_controls(ui: &mut Ui, snapshot: &Snapshot, state: &mut ViewerState, events: &mut Vec<UserEvent>) {
     ui.horizontal_wrapped(|ui| {
         ui.label("Teleop:");
         for (label, _, command) in teleop_moves(state) {
@@ -131,60 +193,6 @@ fn controls(ui: &mut Ui, snapshot: &Snapshot, state: &mut ViewerState, events: &
             }
         }
     });
-    ui.horizontal_wrapped(|ui| {
-        let names: Vec<&str> = snapshot.filters.iter().map(|f| f.name.as_str()).collect();
-        let current = names.get(state.selected_filter).copied().unwrap_or("none");
-        egui::ComboBox::from_label("Filter").selected_text(current).show_ui(ui, |ui| {
-            for (i, name) in names.iter().enumerate() {
-                if ui.selectable_label(i == state.selected_filter, *name).clicked() && i != state.selected_filter {
-                    state.selected_filter = i;
-                    events.push(UserEvent::SelectFilter(i));
-                }
-            }
-        });
-        if let Some(f) = snapshot.filters.get(state.selected_filter) {
-            let e = f.estimate;
-            ui.label(format!(
-                "estimate ({:.2}, {:.2}) m, {:.1}°  ·  N_eff {:.0}/{}",
-                e.x_m,
-                e.y_m,
-                e.yaw_rad.to_degrees(),
-                f.n_eff.last().copied().unwrap_or(f.particle_count as f64),
-                f.particle_count
-            ));
-        }
-        if !snapshot.world.doors.is_empty() || !snapshot.world.obstacles.is_empty() {
-            ui.separator();
-            ui.label("World:");
-            for door in &snapshot.world.doors {
-                let label =
-                    if door.open { format!("Close door {}", door.id) } else { format!("Open door {}", door.id) };
-                if ui.button(label).clicked() {
-                    events.push(UserEvent::ToggleDoor(door.id.clone()));
-                }
-            }
-            if !snapshot.world.obstacles.is_empty() {
-                ui.label(egui::RichText::new("drag an obstacle to move it").weak());
-            }
-        }
-        ui.label(
-            egui::RichText::new("· click the map to go there · drag to pan, scroll to zoom, double-click to fit")
-                .weak(),
-        );
-    });
-    if let Some(replay) = snapshot.replay {
-        ui.horizontal(|ui| {
-            ui.label("Timeline:");
-            let slider = egui::Slider::new(&mut state.seek_step, 0..=replay.length).text("step");
-            let response = ui.add(slider);
-            if response.changed() {
-                events.push(UserEvent::Seek(state.seek_step));
-            } else if !response.dragged() {
-                state.seek_step = snapshot.step.min(replay.length);
-            }
-        });
-    }
-    ui.add_space(2.0);
 }
 
 fn series(values: &[f64], scale: f64) -> PlotPoints<'static> {

@@ -2,14 +2,15 @@
 //!
 //! The egui desktop viewer of crawler-slam. It draws a [`Snapshot`] of a session and hands back
 //! what the user asked for as [`UserEvent`]s; it never runs a filter or touches a crawler. The
-//! session loop lives in the app (`apps/crawler-slam/src/gui.rs`), which builds the snapshot, calls
+//! session loop lives in the app (`apps/crawler-slam/src/gui/`), which builds the snapshot, calls
 //! [`ui`] once per frame and applies the events.
 //!
 //! The layout follows the seed's GUI (report figure 14):
 //! - a control bar: run, pause, single step, speed; teleoperation buttons (forward, back,
 //!   sideways, rotate, with or without a measurement) and keys (W A S D or arrows, Q E); run a
 //!   trajectory; start and stop exploration; the filter selector; door toggles; a replay timeline
-//!   when the snapshot is a replay;
+//!   when the snapshot is a replay (which then offers none of the controls that drive the crawler
+//!   or edit the world, see [`Snapshot::is_replay`]);
 //! - the true world on the left with doors, movable obstacles (drag one to move it, click a door
 //!   to toggle it), the true path in red and the sonar cones with their readings;
 //! - the selected filter's best map on the right with its particles, the estimated path in blue,

@@ -204,7 +204,7 @@ fn background(painter: &Painter, rect: Rect) -> Color32 {
 }
 
 /// The world panel: truth, doors and obstacles (click a door to toggle it, drag an obstacle to
-/// move it), the true path, the sonar cones with their readings.
+/// move it; not in a replay), the true path, the sonar cones with their readings.
 pub fn world_panel(ui: &mut Ui, snapshot: &Snapshot, state: &mut ViewerState, events: &mut Vec<UserEvent>) {
     ui.label(egui::RichText::new("World (truth)").strong());
     let size = ui.available_size();
@@ -213,7 +213,8 @@ pub fn world_panel(ui: &mut Ui, snapshot: &Snapshot, state: &mut ViewerState, ev
     let rect = response.rect;
     state.world_rect = Some(rect);
     let bounds = scene_bounds(snapshot, None);
-    let grabbing = state.drag.is_some() || grabs_obstacle(ui, &response, snapshot, state);
+    let editable = !snapshot.is_replay();
+    let grabbing = editable && (state.drag.is_some() || grabs_obstacle(ui, &response, snapshot, state));
     navigate(ui, &response, &mut state.world_view, bounds, !grabbing);
     let view = state.world_view;
     let canvas = Canvas { painter: &painter, rect, view };
@@ -221,7 +222,8 @@ pub fn world_panel(ui: &mut Ui, snapshot: &Snapshot, state: &mut ViewerState, ev
 
     // Obstacle dragging: pick on press, follow the pointer, report on release.
     let pick_m = |view: &View2d| (f64::from(PICK_POINTS / view.points_per_m)).max(PICK_MIN_M);
-    if response.drag_started_by(egui::PointerButton::Primary)
+    if editable
+        && response.drag_started_by(egui::PointerButton::Primary)
         && let Some(pos) = ui.input(|i| i.pointer.press_origin())
     {
         let [x, y] = view.to_map(rect, pos);
@@ -241,7 +243,8 @@ pub fn world_panel(ui: &mut Ui, snapshot: &Snapshot, state: &mut ViewerState, ev
     {
         events.push(UserEvent::MoveObstacle { id: drag.id, x_m: drag.center_m[0], y_m: drag.center_m[1] });
     }
-    if response.clicked()
+    if editable
+        && response.clicked()
         && let Some(pos) = response.interact_pointer_pos()
     {
         let [x, y] = view.to_map(rect, pos);
@@ -332,7 +335,8 @@ fn draw_cone(canvas: &Canvas<'_>, sonar: &crate::snapshot::SonarView) {
 }
 
 /// The map panel: the selected filter's best map, its particles, the estimated and true paths,
-/// dead reckoning, frontiers and the planned path. A click sends the crawler to the point.
+/// dead reckoning, frontiers and the planned path. A click sends the crawler to the point (not in a
+/// replay).
 pub fn map_panel(ui: &mut Ui, snapshot: &Snapshot, state: &mut ViewerState, events: &mut Vec<UserEvent>) {
     let selected = state.selected_filter.min(snapshot.filters.len().saturating_sub(1));
     let filter = snapshot.filters.get(selected);
@@ -352,7 +356,8 @@ pub fn map_panel(ui: &mut Ui, snapshot: &Snapshot, state: &mut ViewerState, even
     let canvas = Canvas { painter: &painter, rect, view };
     let ink = background(&painter, rect);
 
-    if response.clicked()
+    if !snapshot.is_replay()
+        && response.clicked()
         && let Some(pos) = response.interact_pointer_pos()
     {
         let [x_m, y_m] = view.to_map(rect, pos);

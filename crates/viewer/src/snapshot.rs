@@ -37,8 +37,19 @@ pub struct Snapshot {
     pub filters: Vec<FilterView>,
     /// What the explorer sees and plans.
     pub exploration: ExplorationView,
-    /// Present when the session replays a recording: the viewer then shows a timeline.
+    /// Present when the session replays a recording: the viewer then shows a timeline and offers
+    /// nothing that drives the crawler or edits the world (see [`Snapshot::is_replay`]).
     pub replay: Option<ReplayInfo>,
+}
+
+impl Snapshot {
+    /// Whether this is a replay of a recording. A replay can be run, paused, stepped and scrubbed,
+    /// but not steered: the viewer then hides teleoperation (buttons and keys), trajectories,
+    /// exploration and door toggles, and ignores clicks on the map (go-to), clicks on doors and
+    /// obstacle drags.
+    pub fn is_replay(&self) -> bool {
+        self.replay.is_some()
+    }
 }
 
 /// The true world: its raster and the parts that can change while running.

@@ -246,3 +246,58 @@ fn speed_slider_reports_the_speed() {
         h.state().log
     );
 }
+
+/// A replay offers nothing that drives the crawler or edits the world: no teleoperation buttons
+/// or keys, trajectories, exploration or door buttons, and clicks on the map, on a door or drags
+/// of an obstacle produce no event. Run, pause, step and the timeline still work.
+#[test]
+fn a_replay_offers_no_driving_or_world_edits() {
+    let mut s = FakeSession::new();
+    s.snapshot.replay = Some(ReplayInfo { length: 500 });
+    let mut h = Harness::builder().with_size([1400.0, 900.0]).build_ui_state(|ui, s: &mut FakeSession| s.frame(ui), s);
+    h.run();
+    for label in ["Forward", "Back", "Rotate left", "measure", "Run trajectory", "Run file", "Explore", "Open door d1"]
+    {
+        assert!(h.query_by_label(label).is_none(), "{label} is offered in a replay");
+    }
+    for key in [Key::W, Key::ArrowUp, Key::Q, Key::E] {
+        h.key_press(key);
+        h.run();
+    }
+    let rect = h.state().viewer.map_rect.expect("map panel drawn");
+    let target = h.state().viewer.map_view.to_screen(rect, 1.0, 1.5);
+    click_at(&mut h, target);
+    let rect = h.state().viewer.world_rect.expect("world panel drawn");
+    let view = h.state().viewer.world_view;
+    click_at(&mut h, view.to_screen(rect, 2.025, 1.5));
+    let (from, to) = (view.to_screen(rect, 3.2, 2.4), view.to_screen(rect, 1.0, 2.0));
+    h.event(Event::PointerMoved(from));
+    h.event(Event::PointerButton {
+        pos: from,
+        button: PointerButton::Primary,
+        pressed: true,
+        modifiers: Modifiers::NONE,
+    });
+    h.step();
+    for k in 1..=5 {
+        h.event(Event::PointerMoved(from + (to - from) * (k as f32 / 5.0)));
+        h.step();
+    }
+    h.event(Event::PointerButton {
+        pos: to,
+        button: PointerButton::Primary,
+        pressed: false,
+        modifiers: Modifiers::NONE,
+    });
+    h.run();
+    assert!(h.state().log.is_empty(), "{:?}", h.state().log);
+    assert!(h.state().viewer.drag.is_none());
+
+    h.get_by_label("Pause").click();
+    h.run();
+    h.get_by_label("Step").click();
+    h.run();
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "step").set_value_accesskit(7.0);
+    h.run();
+    assert_eq!(h.state().log, vec![UserEvent::Pause, UserEvent::Step, UserEvent::Seek(7)]);
+}
