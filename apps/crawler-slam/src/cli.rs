@@ -104,13 +104,25 @@ pub struct RealArgs {
 pub struct ReplayArgs {
     /// The recording (`sim --record`, `real --record`, or a run folder's `record.mcap`).
     pub recording: PathBuf,
+    /// Replay without a window and print the report. Without it the viewer opens on the replay,
+    /// with a timeline to scrub, when a display is available (DISPLAY or WAYLAND_DISPLAY set);
+    /// otherwise the replay is headless with a one-line note.
+    #[arg(long)]
+    pub headless: bool,
+    /// Viewer: save a PNG of the window here and close, after `--quit-after-steps` steps (or at the
+    /// end of the recording).
+    #[arg(long, value_name = "PATH", conflicts_with = "headless")]
+    pub screenshot: Option<PathBuf>,
+    /// Viewer: close the window after this many steps (taking the `--screenshot` first).
+    #[arg(long, value_name = "N", conflicts_with = "headless")]
+    pub quit_after_steps: Option<usize>,
     /// Filters to run instead of the recorded ones (repeatable), on the recorded base config.
     #[arg(long = "filter", value_name = "SPEC")]
     pub filters: Vec<String>,
     /// Seed instead of the recorded one.
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Write the JSON report here.
+    /// Write the JSON report here (headless replays only).
     #[arg(long)]
     pub report: Option<PathBuf>,
 }

@@ -30,6 +30,13 @@ impl ReplaySource {
         })
     }
 
+    /// Plays on from step `step`: the next `execute` returns step `step + 1`'s readings (clamped to
+    /// the recording's end). The session's filters must be put back to their state after `step`
+    /// alongside (see `ReplayTimeline`).
+    pub fn rewind(&mut self, step: usize) {
+        self.next = (step + 1).min(self.steps.len());
+    }
+
     /// The recorded commands, in order (step 1 onwards).
     pub fn commands(&self) -> Vec<MotionCommand> {
         self.steps.iter().skip(1).map_while(|s| s.command).collect()

@@ -35,6 +35,7 @@ pub trait CrawlerSource {
 }
 
 /// One filter of the run and what it estimated.
+#[derive(Clone)]
 pub struct FilterTrack {
     /// The spec it was built from.
     pub spec: FilterSpec,
@@ -127,6 +128,21 @@ impl<S: CrawlerSource> Session<S> {
             )?;
         }
         Ok(self.observations.last().expect("just pushed"))
+    }
+
+    /// Forgets everything after step `steps`: commands, observations, dead reckoning, every
+    /// filter's estimates and N_eff, and the collisions among the forgotten moves. The filters and
+    /// the source are the caller's to put back into their state after step `steps` (the replay
+    /// timeline restores both from a checkpoint). A recorder, if any, has already written them.
+    pub fn truncate_history(&mut self, steps: usize) {
+        self.commands.truncate(steps);
+        self.observations.truncate(steps);
+        self.dead_reckoning.truncate(steps);
+        self.collisions = self.observations.iter().filter(|o| o.collided).count();
+        for track in &mut self.filters {
+            track.estimates.truncate(steps);
+            track.n_eff.truncate(steps);
+        }
     }
 
     /// Starts recording into `recorder`, beginning with the scan before the first move.

@@ -199,12 +199,12 @@ fn a_recorded_sim_run_replays_to_the_same_report() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
-    let o = run(&["replay", rec.to_str().unwrap(), "--report", replay_report.to_str().unwrap()]);
+    let o = run(&["replay", "--headless", rec.to_str().unwrap(), "--report", replay_report.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let read = |p: &PathBuf| without_timings(serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap());
     assert_eq!(read(&sim_report), read(&replay_report));
     // Another filter on the same data runs too.
-    let o = run(&["replay", rec.to_str().unwrap(), "--filter", "likelihood-field:10"]);
+    let o = run(&["replay", "--headless", rec.to_str().unwrap(), "--filter", "likelihood-field:10"]);
     assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("likelihood-field:10"), "{}", stderr(&o));
 
     // Without --record or --no-record the run is archived in runs/ of the working directory.

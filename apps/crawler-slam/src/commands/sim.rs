@@ -15,11 +15,7 @@ use crate::sim_run::{Drive, EMBEDDED_WORLD_NAME, PlanInputs, SimRunPlan};
 
 /// Runs the subcommand.
 pub fn run(args: SimArgs) -> Result<()> {
-    let display = ["DISPLAY", "WAYLAND_DISPLAY"].iter().any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()));
-    let windowed = !args.headless && display;
-    if !args.headless && !display {
-        eprintln!("note: no display found; running headless");
-    }
+    let windowed = crate::gui::windowed(args.headless);
     let config = match &args.config {
         Some(path) => RunConfig::load(path)?,
         None => RunConfig::default(),
@@ -53,7 +49,7 @@ pub fn run(args: SimArgs) -> Result<()> {
         },
     })?;
     if windowed {
-        return crate::gui::run(plan, args.screenshot.clone(), args.quit_after_steps);
+        return crate::gui::sim::run(plan, args.screenshot.clone(), args.quit_after_steps);
     }
     if let Some(path) = &args.report {
         check_output_file(path)?;

@@ -1,8 +1,8 @@
-//! The desktop viewer's session driver: one [`Session`] over the simulated crawler, stepped inside
-//! the eframe frame loop, drawn through the `viewer` crate.
+//! The viewer's simulation driver: one [`Session`] over the simulated crawler, stepped inside the
+//! eframe frame loop, drawn through the `viewer` crate.
 //!
-//! Each frame: apply the user's events from the previous frame, run as many steps as the speed
-//! asks for (never more than [`FRAME_STEP_BUDGET`] of wall time, so the window stays responsive),
+//! Each frame: run as many steps as the speed asks for (never more than the frame's budget of wall
+//! time, see [`Pacer`], so the window stays responsive), apply the user's events,
 //! refresh the [`Snapshot`] and draw it. Who decides the next command is a [`Driver`]: the run's
 //! trajectory (steered by the simulated operator unless `--open-loop`), the explorer, the PID
 //! towards a clicked point, or nobody (teleoperation only).
@@ -13,23 +13,21 @@
 //! prediction over both moves) together with the next measurement, as the seed's "move without
 //! measuring" did. The source ([`GuiSource`]) then executes only the new part of the move.
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result};
 use eframe::egui;
 use explore::pid::{HeadingPid, Steer};
 use explore::{ExploreConfig, ExploreDecision, Explorer};
-use sim::{Operator, Shape, SimCrawler, Trajectory, World};
+use sim::{Operator, SimCrawler, Trajectory};
 use slam_core::angle::angle_diff_rad;
 use slam_core::{CrawlerGeometry, MotionCommand, Pose2};
-use std::cell::RefCell;
 use std::path::PathBuf;
-use std::rc::Rc;
-use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
-use viewer::{
-    DoorView, ExplorationView, FilterView, MapImage, ObstacleView, ShapeView, Snapshot, SonarView, TrajectoryChoice,
-    UserEvent, ViewerState, WorldView,
-};
+use std::sync::Arc;
+use viewer::{ExplorationView, MapImage, Snapshot, TrajectoryChoice, UserEvent, ViewerState};
 
+use super::finish::Finish;
+use super::pacing::Pacer;
+use super::scene::{MapCache, filter_views, refresh_filters, shape_view, sonar_views, world_image, world_view};
+use super::{FrameDriver, run_window};
 use crate::session::{CrawlerSource, Observation, Session};
 use crate::sim_run::{Drive, SimRunPlan};
 use crate::sim_source::SimSource;
@@ -38,33 +36,12 @@ use crate::sim_source::SimSource;
 const OPERATOR_MAX_CORRECTION_M: f64 = 0.03;
 /// Largest correction the simulated operator adds to a planned step, radians (as in `sim_run`).
 const OPERATOR_MAX_CORRECTION_RAD: f64 = 0.087;
-/// Wall time spent stepping per frame at most.
-const FRAME_STEP_BUDGET: Duration = Duration::from_millis(25);
-/// Wall time spent stepping per frame at most while racing to `--quit-after-steps`.
-const FAST_FRAME_STEP_BUDGET: Duration = Duration::from_millis(80);
-/// Most particles drawn per filter (a regular subsample beyond).
-const MAX_DRAWN_PARTICLES: usize = 2000;
-/// Frames drawn after the last step before the screenshot is taken (lets the layout settle).
-const SETTLE_FRAMES: u32 = 3;
-/// The window's size, points.
-const WINDOW_SIZE: [f32; 2] = [1400.0, 900.0];
-
 /// Opens the viewer on a prepared plan and runs until the window is closed, or, with
 /// `quit_after_steps`, until that many steps are done (then saves `screenshot`, if given, and
 /// closes). With `screenshot` alone the picture is taken when the plan's own drive is done.
 pub fn run(plan: SimRunPlan, screenshot: Option<PathBuf>, quit_after_steps: Option<usize>) -> Result<()> {
-    let app = GuiApp::new(plan, screenshot, quit_after_steps)?;
-    let failure = app.failure.clone();
-    let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default().with_inner_size(WINDOW_SIZE).with_title("crawler-slam"),
-        ..Default::default()
-    };
-    eframe::run_native("crawler-slam", options, Box::new(move |_cc| Ok(Box::new(app))))
-        .map_err(|e| anyhow!("the viewer window failed: {e}"))?;
-    match failure.borrow_mut().take() {
-        Some(e) => Err(e),
-        None => Ok(()),
-    }
+    let title = format!("crawler-slam: {}", plan.world_name);
+    run_window(&title, SimApp::new(plan, screenshot, quit_after_steps)?)
 }
 
 /// The simulator as a source that can be told the crawler already made part of a move (see the
@@ -132,45 +109,8 @@ fn compose(a: &MotionCommand, b: &MotionCommand) -> MotionCommand {
     MotionCommand::new(p.x_m, p.y_m, p.yaw_rad)
 }
 
-fn shape_view(shape: &Shape) -> ShapeView {
-    match *shape {
-        Shape::Segment { x0_m, y0_m, x1_m, y1_m, thickness_m } => {
-            ShapeView::Segment { x0_m, y0_m, x1_m, y1_m, thickness_m }
-        }
-        Shape::Box { x_min_m, y_min_m, x_max_m, y_max_m } => ShapeView::Box { x_min_m, y_min_m, x_max_m, y_max_m },
-        Shape::Circle { x_m, y_m, radius_m } => ShapeView::Circle { x_m, y_m, radius_m },
-    }
-}
-
-/// The static part of the true world (free white, walls black, unknown grey); doors and obstacles
-/// are drawn on top by the viewer.
-fn world_image(world: &World) -> MapImage {
-    let b = world.bounds();
-    MapImage::from_fn(b.min, b.width, b.height, world.resolution_m(), 0, |c| match world.kind(c) {
-        sim::CellKind::Free => [255, 255, 255, 255],
-        sim::CellKind::Occupied => [25, 25, 25, 255],
-        sim::CellKind::Unknown => [150, 150, 150, 255],
-    })
-}
-
-fn world_view(world: &World, image: &Arc<MapImage>) -> WorldView {
-    WorldView {
-        image: Some(image.clone()),
-        doors: world
-            .doors()
-            .iter()
-            .map(|d| DoorView { id: d.id.clone(), shape: shape_view(&d.shape), open: d.open })
-            .collect(),
-        obstacles: world
-            .movable_obstacles()
-            .iter()
-            .map(|o| ObstacleView { id: o.id.clone(), shape: shape_view(&o.shape) })
-            .collect(),
-    }
-}
-
 /// The viewer app: the session, who drives it, and what is drawn.
-struct GuiApp {
+struct SimApp {
     plan: SimRunPlan,
     session: Session<GuiSource>,
     driver: Driver,
@@ -179,25 +119,15 @@ struct GuiApp {
     snapshot: Snapshot,
     /// The composed odometry of moves made without a measurement since the last one.
     pending: Option<MotionCommand>,
-    /// Steps owed by the speed setting (fractional).
-    owed_steps: f64,
-    last_frame: Option<Instant>,
+    pacer: Pacer,
     world_image: Arc<MapImage>,
     /// The explorer of the last exploration, kept to show its frontiers after it stopped.
     last_explorer: Option<Box<Explorer>>,
-    /// (filter, step) of the map image in the snapshot.
-    map_built_for: Option<(usize, usize)>,
-    map_revision: u64,
-    quit_after_steps: Option<usize>,
-    screenshot: Option<PathBuf>,
-    shot: Arc<Mutex<Option<Arc<egui::ColorImage>>>>,
-    shot_requested: bool,
-    frames_since_done: u32,
-    closing: bool,
-    failure: Rc<RefCell<Option<anyhow::Error>>>,
+    maps: MapCache,
+    finish: Finish,
 }
 
-impl GuiApp {
+impl SimApp {
     fn new(plan: SimRunPlan, screenshot: Option<PathBuf>, quit_after_steps: Option<usize>) -> Result<Self> {
         let crawler =
             SimCrawler::new(plan.world.clone(), plan.geometry.clone(), plan.start, plan.crawler.clone(), plan.seed);
@@ -216,16 +146,7 @@ impl GuiApp {
             running: true,
             robot_radius_m: plan.geometry.radius_m,
             true_path: vec![[plan.start.x_m, plan.start.y_m]],
-            filters: session
-                .filters
-                .iter()
-                .map(|t| FilterView {
-                    name: t.spec.name.clone(),
-                    particle_count: t.filter.particles().len(),
-                    path: vec![[plan.start.x_m, plan.start.y_m]],
-                    ..Default::default()
-                })
-                .collect(),
+            filters: filter_views(&session.filters, plan.start),
             ..Default::default()
         };
         let mut viewer = ViewerState::default();
@@ -240,19 +161,11 @@ impl GuiApp {
             viewer,
             snapshot,
             pending: None,
-            owed_steps: 0.0,
-            last_frame: None,
+            pacer: Pacer::default(),
             world_image,
             last_explorer: None,
-            map_built_for: None,
-            map_revision: 0,
-            quit_after_steps,
-            screenshot,
-            shot: Arc::new(Mutex::new(None)),
-            shot_requested: false,
-            frames_since_done: 0,
-            closing: false,
-            failure: Rc::new(RefCell::new(None)),
+            maps: MapCache::default(),
+            finish: Finish::new(screenshot, quit_after_steps),
         })
     }
 
@@ -431,7 +344,7 @@ impl GuiApp {
                 self.snapshot.status = format!("driving to ({x_m:.2}, {y_m:.2}) on the first filter's estimate");
                 self.running = true;
             }
-            UserEvent::SelectFilter(_) => self.map_built_for = None,
+            UserEvent::SelectFilter(_) => self.maps.invalidate(),
             UserEvent::ToggleDoor(id) => {
                 let open = self.crawler().world().doors().iter().find(|d| d.id == id).map(|d| d.open);
                 match open {
@@ -471,33 +384,18 @@ impl GuiApp {
 
     /// Runs the steps the speed asks for this frame, within the frame's time budget.
     fn run_steps(&mut self) -> Result<()> {
-        let now = Instant::now();
-        let dt = self.last_frame.map_or(0.0, |t| (now - t).as_secs_f64().min(0.1));
-        self.last_frame = Some(now);
-        if !self.running {
-            self.owed_steps = 0.0;
-            return Ok(());
-        }
-        let racing = self.quit_after_steps.is_some_and(|n| self.session.commands.len() < n);
-        let budget = if racing { FAST_FRAME_STEP_BUDGET } else { FRAME_STEP_BUDGET };
-        self.owed_steps += f64::from(self.viewer.speed_steps_per_s) * dt;
-        if racing {
-            self.owed_steps = f64::INFINITY;
-        }
-        while self.running && self.owed_steps >= 1.0 && now.elapsed() < budget {
-            if let Some(n) = self.quit_after_steps
-                && self.session.commands.len() >= n
-            {
+        let racing = self.finish.racing(self.session.commands.len());
+        self.pacer.begin_frame(self.viewer.speed_steps_per_s, self.running, racing);
+        while self.running && self.pacer.take_step() {
+            if self.finish.steps_reached(self.session.commands.len()) {
                 self.running = false;
                 break;
             }
             if !self.advance()? {
                 break;
             }
-            self.owed_steps -= 1.0;
         }
-        // Do not build up a backlog when stepping is slower than asked.
-        self.owed_steps = self.owed_steps.min(f64::from(self.viewer.speed_steps_per_s) * 0.1 + 1.0);
+        self.pacer.end_frame(self.viewer.speed_steps_per_s);
         Ok(())
     }
 
@@ -513,34 +411,9 @@ impl GuiApp {
         snap.true_pose = Some(truth);
         snap.world = world_view(crawler.world(), &self.world_image);
         let readings = &s.observations.last().unwrap_or(&s.initial).sonar;
-        snap.sonars = crawler
-            .geometry()
-            .sonars
-            .iter()
-            .enumerate()
-            .map(|(i, mount)| SonarView {
-                world_from_sensor: truth.compose(&mount.robot_from_sensor),
-                half_opening_rad: mount.half_opening_rad(),
-                max_range_m: mount.max_range_m,
-                range_m: readings.get(i).and_then(|r| r.range_m()),
-            })
-            .collect();
-        let selected = self.viewer.selected_filter.min(s.filters.len() - 1);
-        for (i, (view, track)) in snap.filters.iter_mut().zip(&s.filters).enumerate() {
-            let particles = track.filter.particles();
-            let every = particles.len().div_ceil(MAX_DRAWN_PARTICLES).max(1);
-            view.particles = particles.iter().step_by(every).map(|p| p.pose).collect();
-            view.estimate = track.filter.estimate().mean;
-            if i != selected {
-                view.map = None;
-            }
-        }
-        if self.map_built_for != Some((selected, snap.step)) {
-            self.map_revision += 1;
-            let grid = &s.filters[selected].filter.best_particle().map;
-            snap.filters[selected].map = MapImage::from_grid(grid, self.map_revision).map(Arc::new);
-            self.map_built_for = Some((selected, snap.step));
-        }
+        snap.sonars = sonar_views(crawler.geometry(), &truth, readings);
+        let step = snap.step;
+        refresh_filters(snap, &s.filters, self.viewer.selected_filter, step, &mut self.maps);
         let geometry = *s.filters[0].filter.best_particle().map.geometry();
         let to_m = |c: &slam_core::Cell| {
             let (x, y) = geometry.center_of(*c);
@@ -570,52 +443,18 @@ impl GuiApp {
         };
     }
 
-    /// `--quit-after-steps` and `--screenshot`: once done, let the frame settle, take the picture,
-    /// save it and close.
-    fn finish_if_done(&mut self, ctx: &egui::Context) -> Result<()> {
-        if self.closing {
-            return Ok(());
+    /// Whether the run is over for `--quit-after-steps` and `--screenshot`: that many steps, or
+    /// (with the screenshot alone) the plan's own drive done.
+    fn done(&self) -> bool {
+        let idle = !self.running && matches!(self.driver, Driver::Idle);
+        match self.finish.quit_after_steps {
+            Some(n) => self.session.commands.len() >= n || idle,
+            None => self.finish.screenshot.is_some() && idle,
         }
-        let done = match self.quit_after_steps {
-            Some(n) => self.session.commands.len() >= n || (!self.running && matches!(self.driver, Driver::Idle)),
-            None => self.screenshot.is_some() && !self.running && matches!(self.driver, Driver::Idle),
-        };
-        if !done {
-            return Ok(());
-        }
-        self.running = false;
-        self.frames_since_done += 1;
-        ctx.request_repaint();
-        let Some(path) = self.screenshot.clone() else {
-            self.closing = true;
-            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-            return Ok(());
-        };
-        if self.frames_since_done < SETTLE_FRAMES {
-            return Ok(());
-        }
-        if !self.shot_requested {
-            self.shot_requested = true;
-            let slot = self.shot.clone();
-            ctx.request_screenshot(move |image| {
-                if let Ok(mut s) = slot.lock() {
-                    *s = Some(image);
-                }
-            });
-            return Ok(());
-        }
-        let image = self.shot.lock().map_err(|_| anyhow!("screenshot slot poisoned"))?.take();
-        if let Some(image) = image {
-            let [w, h] = image.size;
-            image::save_buffer(&path, image.as_raw(), w as u32, h as u32, image::ExtendedColorType::Rgba8)
-                .with_context(|| format!("writing the screenshot {}", path.display()))?;
-            eprintln!("wrote {} ({w} x {h}) after {} steps", path.display(), self.session.commands.len());
-            self.closing = true;
-            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-        }
-        Ok(())
     }
+}
 
+impl FrameDriver for SimApp {
     fn frame(&mut self, ui: &mut egui::Ui) -> Result<()> {
         self.run_steps()?;
         self.refresh_snapshot();
@@ -623,24 +462,15 @@ impl GuiApp {
         for event in events {
             self.apply(event)?;
         }
-        self.finish_if_done(ui.ctx())?;
+        let done = self.done();
+        if done {
+            self.running = false;
+        }
+        self.finish.poll(ui.ctx(), done, self.session.commands.len())?;
         if self.running {
             ui.ctx().request_repaint();
         }
         Ok(())
-    }
-}
-
-impl eframe::App for GuiApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
-        if self.closing && self.failure.borrow().is_some() {
-            return;
-        }
-        if let Err(e) = self.frame(ui) {
-            *self.failure.borrow_mut() = Some(e);
-            self.closing = true;
-            ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
-        }
     }
 }
 
