@@ -126,6 +126,7 @@ impl InverseSonarModel {
         let max = geometry.cell_of(hi.0, hi.1);
         grid.reserve_cells(min, max);
 
+        let arc_start_m = echo_m.map_or(f64::INFINITY, |z| z - self.half_depth_m);
         let test = ConeCellTest {
             ox,
             sin: s,
@@ -133,9 +134,8 @@ impl InverseSonarModel {
             tan_half,
             tan_free,
             resolution_m: geometry.resolution_m(),
-            echo_m,
-            reach_m,
-            half_depth_m: self.half_depth_m,
+            reach_sq: reach_m * reach_m,
+            arc_start_sq: if arc_start_m <= 0.0 { -1.0 } else { arc_start_m * arc_start_m },
             occupied: self.occupied,
             free: self.free,
         };
@@ -188,7 +188,9 @@ impl InverseSonarModel {
 
 /// The model's per-cell test: a cell whose centre lies inside the cone (`along > 0`,
 /// `across <= along * tan(half)`, `r <= reach`) gains `occupied` on the arc (`|r - z| <= depth/2`)
-/// and `free` short of it when near the axis (`across <= along * tan(free part)`).
+/// and `free` short of it when near the axis (`across <= along * tan(free part)`). Distances are
+/// compared squared (`r^2` against squared thresholds): the same test in exact arithmetic, and
+/// without a square root per cell (a per-cell `hypot` was 10 % of a filter step).
 struct ConeCellTest {
     ox: f64,
     sin: f64,
@@ -196,42 +198,29 @@ struct ConeCellTest {
     tan_half: f64,
     tan_free: f64,
     resolution_m: f64,
-    echo_m: Option<f64>,
-    reach_m: f64,
-    half_depth_m: f64,
+    /// `reach^2`.
+    reach_sq: f64,
+    /// `(z - depth/2)^2` where the arc starts; infinite without an echo (no arc), negative when the
+    /// arc reaches back to the sensor.
+    arc_start_sq: f64,
     occupied: f32,
     free: f32,
 }
 
-/// Relative distance of `r^2` to a range threshold below which [`ConeCellTest::row`] recomputes
-/// the row with the exact `r`.
-const RANGE_TIE_TOLERANCE: f64 = 1e-9;
-
 impl ConeCellTest {
     /// Writes the increments of the cells `ix_lo ..` of the row whose centres lie `dy` above the
-    /// apex into `out` (one per cell, 0 for untouched cells); true when any is non-zero.
-    ///
-    /// The range tests compare `r^2` with squared thresholds, without branches, so that the loop
-    /// vectorizes (the per-cell `hypot` alone was 10 % of a filter step). A row where some `r^2`
-    /// lies within a relative 1e-9 of a threshold is redone by [`Self::row_exact`], so the result
-    /// is always the same as the definition's.
+    /// apex into `out` (one per cell, 0 for untouched cells); true when any is non-zero. The loop
+    /// has no branches, so that it vectorizes.
     #[inline]
     fn row(&self, ix_lo: i32, dy: f64, out: &mut [f32]) -> bool {
-        let reach_sq = self.reach_m * self.reach_m;
-        let arc_start = self.echo_m.map_or(f64::INFINITY, |z| z - self.half_depth_m);
-        // No echo: no arc. An arc reaching back to the sensor: everything in reach is on it.
-        let arc_start_sq = if arc_start <= 0.0 { -1.0 } else { arc_start * arc_start };
-        let tie_arc = if arc_start > 0.0 && arc_start.is_finite() { arc_start_sq } else { f64::NAN };
-        let (mut any, mut tie) = (false, false);
+        let mut any = false;
         for (k, out) in out.iter_mut().enumerate() {
             let dx = ((ix_lo + k as i32) as f64 + 0.5) * self.resolution_m - self.ox;
             let along = self.cos * dx + self.sin * dy;
             let across = (-self.sin * dx + self.cos * dy).abs();
             let r_sq = dx * dx + dy * dy;
-            let near = |t: f64| (r_sq - t).abs() <= RANGE_TIE_TOLERANCE * t;
-            tie |= near(reach_sq) | near(tie_arc);
-            let inside = (along > 0.0) & (across <= along * self.tan_half) & (r_sq <= reach_sq);
-            let delta = if r_sq >= arc_start_sq {
+            let inside = (along > 0.0) & (across <= along * self.tan_half) & (r_sq <= self.reach_sq);
+            let delta = if r_sq >= self.arc_start_sq {
                 self.occupied
             } else if across <= along * self.tan_free {
                 self.free
@@ -239,29 +228,6 @@ impl ConeCellTest {
                 0.0
             };
             *out = if inside { delta } else { 0.0 };
-            any |= *out != 0.0;
-        }
-        if tie { self.row_exact(ix_lo, dy, out) } else { any }
-    }
-
-    /// [`Self::row`] by the definition, with `r = hypot(dx, dy)` for every cell.
-    #[cold]
-    fn row_exact(&self, ix_lo: i32, dy: f64, out: &mut [f32]) -> bool {
-        let mut any = false;
-        for (k, out) in out.iter_mut().enumerate() {
-            let dx = ((ix_lo + k as i32) as f64 + 0.5) * self.resolution_m - self.ox;
-            let along = self.cos * dx + self.sin * dy;
-            let across = (-self.sin * dx + self.cos * dy).abs();
-            let r = dx.hypot(dy);
-            *out = 0.0;
-            if along <= 0.0 || across > along * self.tan_half || r > self.reach_m {
-                continue;
-            }
-            *out = match self.echo_m {
-                Some(z) if (r - z).abs() <= self.half_depth_m => self.occupied,
-                _ if across <= along * self.tan_free => self.free,
-                _ => 0.0,
-            };
             any |= *out != 0.0;
         }
         any
@@ -398,9 +364,8 @@ mod tests {
         assert_eq!(marked, 0, "a no-echo reading never marks a wall");
     }
 
-    /// The model's definition, cell by cell over the cone's bounding box (the first
-    /// implementation): the row spans, tile segments and square-free range tests must give the
-    /// very same grid.
+    /// The model's definition, cell by cell over a square around the sensor: the bounding box,
+    /// the row spans and the tile-wise writes must give the very same grid.
     fn reference_integrate(
         model: &InverseSonarModel,
         grid: &mut OccupancyGrid,
@@ -431,13 +396,14 @@ mod tests {
                 let (dx, dy) = (cx - pose.x_m, cy - pose.y_m);
                 let along = c * dx + s * dy;
                 let across = (-s * dx + c * dy).abs();
-                if along <= 0.0 || across > along * tan_half || dx.hypot(dy) > reach_m {
+                let r_sq = dx * dx + dy * dy;
+                if along <= 0.0 || across > along * tan_half || r_sq > reach_m * reach_m {
                     continue;
                 }
-                let r = dx.hypot(dy);
-                let delta = match echo_m {
-                    Some(z) if (r - z).abs() <= model.half_depth_m => model.occupied,
-                    Some(_) | None if across <= along * tan_free => model.free,
+                // On the arc: z - depth/2 <= r (r <= z + depth/2 = reach holds already).
+                let delta = match echo_m.map(|z| z - model.half_depth_m) {
+                    Some(start) if start <= 0.0 || r_sq >= start * start => model.occupied,
+                    _ if across <= along * tan_free => model.free,
                     _ => continue,
                 };
                 grid.add_log_odds(cell, delta, pool);
