@@ -1,10 +1,13 @@
 //! The exploration loop of report 5.4 as a state machine called once per step.
 //!
 //! Each search: snapshot the map ([`NavGrid`]), mark the robot's footprint free, inflate obstacles
-//! ([`InflatedGrid`]), detect frontiers, then
+//! ([`InflatedGrid`]), detect frontiers (keeping those with at least `min_unexplored_cells`
+//! unexplored cells behind them), then
 //! 1. if the pose lies inside an inflated obstacle, walk the shortest way to the nearest traversable
 //!    cell first ([`nearest_traversable`]);
-//! 2. find the closest frontier by path ([`closest_frontier`]);
+//! 2. find the closest frontier by path ([`closest_frontier_weighted`]); if none can be reached,
+//!    turn on the spot up to `blocked_look_arounds` times (a sonar arc may close a door for one
+//!    search) before stopping;
 //! 3. if the robot already stands within reach of it, turn on the spot so the sonars sweep it;
 //!    if its goal cell is next to the robot (`direct_walk_cells`), walk straight to it with the PID;
 //!    otherwise plan with [`DStarLite`], reusing the planner while the goal and the window stay the
@@ -15,7 +18,8 @@
 //! A goal whose path cost has not shrunk for `no_progress_attempts` searches in a row (including
 //! looking around on arrival while the frontier persists), or that D* Lite finds unreachable, is
 //! set aside: frontier cells within `set_aside_radius_m` of it are ignored from then on, and the
-//! reason is recorded ([`Explorer::set_aside`]). Every stop carries a [`StopReason`].
+//! reason is recorded ([`Explorer::set_aside`]). Every stop carries a [`StopReason`]; `Explored`
+//! means that no frontier is left in the robot's connected free space ([`connected_space`]).
 
 use crate::dstar_lite::DStarLite;
 use crate::frontier::{Adjacency, Frontier, detect_frontiers};
@@ -23,7 +27,7 @@ use crate::grid_window::{STRAIGHT_COST, octile_distance};
 use crate::inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
 use crate::nav_grid::NavGrid;
 use crate::pid::{PidConfig, Steer, WaypointFollower};
-use crate::region_growing::{NoFrontierReached, closest_frontier};
+use crate::region_growing::{NoFrontierReached, closest_frontier_weighted};
 use serde::{Deserialize, Serialize};
 use slam_core::{Cell, MotionCommand, OccupancyGrid, Pose2};
 
@@ -39,6 +43,17 @@ pub struct ExploreConfig {
     pub frontier_adjacency: Adjacency,
     /// Frontiers with fewer cells are ignored (default 3).
     pub min_frontier_cells: usize,
+    /// Frontiers that border fewer unexplored cells than this (the size of the unexplored regions
+    /// behind them, [`Frontier::unexplored_cells`]) are ignored: holes of a few cells in a mapped
+    /// room, left by sonar noise, are not worth a trip (default 40 cells, 0.1 m2 at 5 cm).
+    pub min_unexplored_cells: usize,
+    /// Frontier cells must be free by the map's threshold, and tentative cells count as
+    /// unexplored (default true); false: any cell whose evidence leans free is a frontier cell and
+    /// only unknown cells are unexplored.
+    pub confirmed_free_frontiers: bool,
+    /// A move into an unknown cell costs this many times a move into a free one when the closest
+    /// frontier is searched (default 1): frontiers reached over mapped space come first.
+    pub unknown_cost_factor: u32,
     /// A traversable cell within this distance of a frontier cell is a goal cell of that frontier,
     /// metres (default 0.15; frontier cells along walls lie inside the inflation).
     pub frontier_reach_m: f64,
@@ -59,6 +74,9 @@ pub struct ExploreConfig {
     pub readmit_after_steps: u64,
     /// A goal is set aside at most this many times before it is given up for good (default 3).
     pub max_set_aside_rounds: u32,
+    /// When no frontier can be reached, turn on the spot this many times (each `pid.max_turn_rad`)
+    /// before stopping: the sonars look again at what blocks the way (default 24, two turns).
+    pub blocked_look_arounds: u32,
     /// Step budget: after this many commands the explorer stops with `StepBudget` (default
     /// 100000).
     pub max_steps: u64,
@@ -79,6 +97,9 @@ impl Default for ExploreConfig {
             inflation_margin_m: 0.05,
             frontier_adjacency: Adjacency::Four,
             min_frontier_cells: 3,
+            min_unexplored_cells: 40,
+            confirmed_free_frontiers: true,
+            unknown_cost_factor: 1,
             frontier_reach_m: 0.15,
             direct_walk_cells: 2.0,
             steps_per_plan: 5,
@@ -86,6 +107,7 @@ impl Default for ExploreConfig {
             set_aside_radius_m: 0.5,
             readmit_after_steps: 150,
             max_set_aside_rounds: 3,
+            blocked_look_arounds: 24,
             max_steps: 100_000,
             nav_margin_cells: 2,
             plan_through_unknown: true,
@@ -106,8 +128,14 @@ pub enum ExploreDecision {
 /// Why exploration stopped. Once stopped, the explorer keeps returning the same reason.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StopReason {
-    /// No frontier (of the minimum size) is left: the reachable space is mapped.
-    Explored,
+    /// No frontier (of the minimum size) is left in the robot's free space: the reachable space is
+    /// mapped. Frontiers of isolated free patches may remain: free cells behind mapped walls that no
+    /// free or traversable cell connects to the robot (stray sonar cones through walls, random
+    /// readings); nothing suggests a way there.
+    Explored {
+        /// Frontiers left on isolated free patches.
+        isolated: usize,
+    },
     /// Frontiers remain, but none can be reached by the inflated robot (e.g. they lie behind a gap
     /// narrower than the robot).
     UnreachableFrontiersRemain {
@@ -128,14 +156,18 @@ pub enum StopReason {
     /// The caller reported a collision ([`Explorer::report_collision`]).
     Collision,
     /// The robot's cell is inside an inflated obstacle and no traversable cell can be reached from
-    /// it over known-free cells.
+    /// it over cells that lean free.
     Trapped,
 }
 
 impl std::fmt::Display for StopReason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            StopReason::Explored => write!(f, "explored: no frontiers left"),
+            StopReason::Explored { isolated: 0 } => write!(f, "explored: no frontiers left"),
+            StopReason::Explored { isolated } => write!(
+                f,
+                "explored: no reachable frontier left ({isolated} frontier(s) of free patches behind mapped walls, not connected to the robot's free space)"
+            ),
             StopReason::UnreachableFrontiersRemain { count } => {
                 write!(f, "{count} frontier(s) remain but none is reachable")
             }
@@ -236,6 +268,8 @@ pub struct Explorer {
     nav: Option<NavGrid>,
     inflated: Option<InflatedGrid>,
     searches: u64,
+    /// Looks around in a row because no frontier could be reached.
+    blocked_looks: u32,
 }
 
 impl Explorer {
@@ -259,6 +293,7 @@ impl Explorer {
             nav: None,
             inflated: None,
             searches: 0,
+            blocked_looks: 0,
         }
     }
 
@@ -414,16 +449,46 @@ impl Explorer {
 
     /// The reason to stop when no frontier can be pursued; `unreachable` counts frontiers that
     /// exist (not set aside) but cannot be reached.
-    fn final_reason(&self, nav: &NavGrid, unreachable: usize) -> StopReason {
-        let all = detect_frontiers(nav, self.config.frontier_adjacency, self.config.min_frontier_cells, |_| false);
-        let count = all.len().max(unreachable);
+    ///
+    /// Frontiers that the robot's free space does not touch (see [`connected_space`]) are isolated:
+    /// when only those are left, the reachable space is explored.
+    fn final_reason(&self, nav: &NavGrid, inflated: &InflatedGrid, robot: Cell, unreachable: usize) -> StopReason {
+        let all = self.frontiers_of(nav, |_| false);
+        let connected = connected_space(nav, inflated, robot);
+        let window = *nav.window();
+        let touches = |f: &Frontier| f.cells.iter().any(|&c| window.index(c).is_some_and(|i| connected[i]));
+        let isolated = all.iter().filter(|f| !touches(f)).count();
+        let count = all.len() - isolated;
         if count == 0 {
-            StopReason::Explored
+            StopReason::Explored { isolated }
         } else if unreachable == 0 && self.set_aside.iter().any(|s| s.reason == SetAsideReason::NoProgress) {
             StopReason::NoProgress { count }
         } else {
             StopReason::UnreachableFrontiersRemain { count }
         }
+    }
+
+    /// The frontiers worth a trip: at least `min_frontier_cells` cells, at least
+    /// `min_unexplored_cells` unexplored cells behind them, cells for which `exclude` holds left out.
+    fn frontiers_of(&self, nav: &NavGrid, exclude: impl Fn(Cell) -> bool) -> Vec<Frontier> {
+        let c = &self.config;
+        let lenient;
+        let nav = if c.confirmed_free_frontiers {
+            nav
+        } else {
+            let mut n = nav.clone();
+            for i in 0..n.window().len() {
+                let cell = n.window().cell_at(i);
+                if n.get(cell) == crate::nav_grid::NavCell::Tentative {
+                    n.set(cell, crate::nav_grid::NavCell::Free);
+                }
+            }
+            lenient = n;
+            &lenient
+        };
+        let mut frontiers = detect_frontiers(nav, c.frontier_adjacency, c.min_frontier_cells, exclude);
+        frontiers.retain(|f| f.unexplored_cells >= c.min_unexplored_cells);
+        frontiers
     }
 
     fn search(&mut self, map: &OccupancyGrid, pose: &Pose2) -> Search {
@@ -442,9 +507,7 @@ impl Explorer {
         );
         let aside_cells = c.set_aside_radius_m / res;
         let reach_cells = c.frontier_reach_m / res;
-        self.frontiers = detect_frontiers(&nav, c.frontier_adjacency, c.min_frontier_cells, |cell| {
-            self.is_set_aside(cell, aside_cells)
-        });
+        self.frontiers = self.frontiers_of(&nav, |cell| self.is_set_aside(cell, aside_cells));
 
         let result = if !inflated.is_traversable(robot) {
             match nearest_traversable(&nav, &inflated, robot) {
@@ -466,19 +529,30 @@ impl Explorer {
     }
 
     fn pursue_frontier(&mut self, nav: &NavGrid, inflated: &InflatedGrid, robot: Cell, reach_cells: f64) -> Search {
-        let reach = match closest_frontier(nav, inflated, &self.frontiers, robot, reach_cells) {
+        let factor = self.config.unknown_cost_factor;
+        let reach = match closest_frontier_weighted(nav, inflated, &self.frontiers, robot, reach_cells, factor) {
             Ok(reach) => reach,
             Err(NoFrontierReached::NoFrontiers) if self.readmit_set_aside() => return Search::Retry,
-            Err(NoFrontierReached::NoFrontiers) => return Search::Stop(self.final_reason(nav, 0)),
+            Err(NoFrontierReached::NoFrontiers) => return Search::Stop(self.final_reason(nav, inflated, robot, 0)),
             Err(NoFrontierReached::Unreachable { .. }) if self.readmit_set_aside() => return Search::Retry,
+            Err(NoFrontierReached::Unreachable { .. }) if self.blocked_looks < self.config.blocked_look_arounds => {
+                // The way may be blocked by a wall that is not there (a sonar arc across a door):
+                // turn on the spot so the sonars look again before giving up.
+                self.blocked_looks += 1;
+                self.mode = Mode::LookAround;
+                self.path = vec![robot];
+                self.steps_since_search = self.config.steps_per_plan;
+                return Search::Command(MotionCommand::new(0.0, 0.0, self.config.pid.max_turn_rad));
+            }
             Err(NoFrontierReached::Unreachable { count }) => {
-                return Search::Stop(self.final_reason(nav, count));
+                return Search::Stop(self.final_reason(nav, inflated, robot, count));
             }
             Err(NoFrontierReached::StartNotTraversable) => {
                 unreachable!("the start was checked to be traversable")
             }
         };
         let goal = reach.goal;
+        self.blocked_looks = 0;
 
         // Progress bookkeeping: the same goal (within a cell) must get closer by a cell.
         match &mut self.target {
@@ -547,4 +621,30 @@ impl Explorer {
             }
         }
     }
+}
+
+/// The robot's free space: the cells connected to `robot` (8-connected, no corner cutting) over
+/// cells whose evidence leans free or that the inflated robot may traverse (unknown ones included
+/// when planning through unknown). Walls, as mapped and inflated, bound it; a free patch seen
+/// through a gap narrower than the robot belongs to it, a patch of stray cones behind a wall does
+/// not.
+pub fn connected_space(nav: &NavGrid, inflated: &InflatedGrid, robot: Cell) -> Vec<bool> {
+    let window = *nav.window();
+    let passable: Vec<bool> =
+        nav.cells().iter().zip(inflated.traversable()).map(|(c, t)| c.leans_free() || *t).collect();
+    let mut seen = vec![false; window.len()];
+    let Some(start) = window.index(robot) else {
+        return seen;
+    };
+    seen[start] = true;
+    let mut stack = vec![start];
+    while let Some(u) = stack.pop() {
+        for (v, _) in window.moves(u, &passable) {
+            if !seen[v] {
+                seen[v] = true;
+                stack.push(v);
+            }
+        }
+    }
+    seen
 }

@@ -1,8 +1,11 @@
-//! Frontier detection: known-free cells that border unknown cells, grouped into frontiers.
+//! Frontier detection: free cells that border unexplored cells, grouped into frontiers.
 //!
 //! The seed finds frontiers as the cells where the gradient of a {obstacle -10, free 1, unknown 0}
 //! map lies in (0, 1), i.e. free cells next to unknown ones (report 5.4). Here that is direct: a
-//! free cell is a frontier cell when one of its 4 (or, by configuration, 8) neighbours is unknown.
+//! free cell (by the map's threshold) is a frontier cell when one of its 4 (or, by configuration,
+//! 8) neighbours is unexplored: unknown, or tentative (seen free once, see
+//! [`NavCell::Tentative`]). Each frontier also counts the unexplored cells behind it
+//! ([`unexplored_regions`]), so that the explorer can ignore holes of a few cells.
 //! Frontier cells are grouped into frontiers by 8-connectivity; frontiers with fewer cells than a
 //! minimum are dropped as noise (a single unknown cell in a mapped room is not worth a trip).
 //!
@@ -32,6 +35,11 @@ pub struct Frontier {
     pub cells: Vec<Cell>,
     /// Mean of the cell centres in metres (map frame), `(x_m, y_m)`.
     pub centroid_m: (f64, f64),
+    /// The information behind the frontier: the number of unexplored cells (unknown or tentative)
+    /// in the 4-connected unexplored regions its cells border (each region counted once; regions
+    /// touching the nav grid's edge count as at least as large as the grid). A hole of a few
+    /// cells in a mapped room scores low, the unexplored rest of a building high.
+    pub unexplored_cells: usize,
 }
 
 impl Frontier {
@@ -41,7 +49,8 @@ impl Frontier {
     }
 }
 
-/// True when `cell` is free and has an unknown neighbour under `adjacency`.
+/// True when `cell` is free (by the map's threshold) and has an unexplored neighbour (unknown or
+/// tentative, see [`NavCell::is_unexplored`]) under `adjacency`.
 pub fn is_frontier_cell(nav: &NavGrid, cell: Cell, adjacency: Adjacency) -> bool {
     if nav.get(cell) != NavCell::Free {
         return false;
@@ -50,7 +59,42 @@ pub fn is_frontier_cell(nav: &NavGrid, cell: Cell, adjacency: Adjacency) -> bool
         Adjacency::Four => 4,
         Adjacency::Eight => 8,
     };
-    MOVES[..n].iter().any(|&(dx, dy)| nav.get(Cell::new(cell.ix + dx, cell.iy + dy)) == NavCell::Unknown)
+    MOVES[..n].iter().any(|&(dx, dy)| nav.get(Cell::new(cell.ix + dx, cell.iy + dy)).is_unexplored())
+}
+
+/// The 4-connected regions of unexplored cells ([`NavCell::is_unexplored`]): per cell its region's
+/// index (`u32::MAX` for explored cells), and per region its size in cells. A region that touches
+/// the edge of the grid continues into the unknown beyond it, so its size is counted as at least
+/// the grid's cell count.
+pub fn unexplored_regions(nav: &NavGrid) -> (Vec<u32>, Vec<usize>) {
+    let window = *nav.window();
+    let mut region = vec![u32::MAX; window.len()];
+    let mut sizes = Vec::new();
+    let mut stack = Vec::new();
+    for start in 0..window.len() {
+        if region[start] != u32::MAX || !nav.cells()[start].is_unexplored() {
+            continue;
+        }
+        let id = sizes.len() as u32;
+        region[start] = id;
+        stack.push(start);
+        let (mut size, mut open) = (0usize, false);
+        while let Some(u) = stack.pop() {
+            size += 1;
+            for &(dx, dy) in &MOVES[..4] {
+                match window.step(u, dx, dy) {
+                    Some(v) if region[v] == u32::MAX && nav.cells()[v].is_unexplored() => {
+                        region[v] = id;
+                        stack.push(v);
+                    }
+                    Some(_) => {}
+                    None => open = true,
+                }
+            }
+        }
+        sizes.push(if open { size.max(window.len()) } else { size });
+    }
+    (region, sizes)
 }
 
 /// All frontiers of `nav` with at least `min_cells` cells, ignoring frontier cells for which
@@ -69,8 +113,14 @@ pub fn detect_frontiers(
             is_frontier_cell(nav, c, adjacency) && !exclude(c)
         })
         .collect();
+    let (region, region_size) = unexplored_regions(nav);
+    let n_moves = match adjacency {
+        Adjacency::Four => 4,
+        Adjacency::Eight => 8,
+    };
     let mut seen = vec![false; window.len()];
     let mut frontiers = Vec::new();
+    let mut touched = Vec::new();
     let mut stack = Vec::new();
     for start in 0..window.len() {
         if !is_frontier[start] || seen[start] {
@@ -101,7 +151,24 @@ pub fn detect_frontiers(
             (sx + x, sy + y)
         });
         let n = cells.len() as f64;
-        frontiers.push(Frontier { cells, centroid_m: (sx / n, sy / n) });
+        touched.clear();
+        for &u in &members {
+            for &(dx, dy) in &MOVES[..n_moves] {
+                match window.step(u, dx, dy) {
+                    Some(v) if region[v] != u32::MAX => touched.push(region[v]),
+                    Some(_) => {}
+                    // Beyond the grid lies unknown space without end.
+                    None => touched.push(u32::MAX),
+                }
+            }
+        }
+        touched.sort_unstable();
+        touched.dedup();
+        let unexplored_cells = touched
+            .iter()
+            .map(|&r| if r == u32::MAX { window.len() } else { region_size[r as usize] })
+            .fold(0usize, usize::saturating_add);
+        frontiers.push(Frontier { cells, centroid_m: (sx / n, sy / n), unexplored_cells });
     }
     frontiers
 }

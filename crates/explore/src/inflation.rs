@@ -9,7 +9,7 @@
 //! precomputed offset table, which is exact and costs `O(occupied cells x disc area)`.
 //!
 //! When the estimated pose falls inside an inflated obstacle (pose error, or a wall mapped after the
-//! robot got close), [`nearest_traversable`] finds the way out over known-free cells (report 5.4:
+//! robot got close), [`nearest_traversable`] finds the way out over cells whose evidence leans free (report 5.4:
 //! "it is not searched for the next frontier but instead for the next path to free space").
 
 use crate::grid_window::{DIAGONAL_COST, GridWindow, STRAIGHT_COST, disc_offsets};
@@ -34,7 +34,8 @@ pub struct InflatedGrid {
 }
 
 impl InflatedGrid {
-    /// Inflates every occupied cell of `nav` by a disc of `radius_cells`; only known-free cells are
+    /// Inflates every occupied cell of `nav` by a disc of `radius_cells`; only cells whose evidence leans
+    /// free (free or tentative) are
     /// traversable.
     pub fn new(nav: &NavGrid, radius_cells: f64) -> Self {
         Self::with_unknown(nav, radius_cells, false)
@@ -59,7 +60,7 @@ impl InflatedGrid {
             .cells()
             .iter()
             .zip(&inflated)
-            .map(|(c, inf)| !inf && (*c == NavCell::Free || (unknown_traversable && *c == NavCell::Unknown)))
+            .map(|(c, inf)| !inf && (c.leans_free() || (unknown_traversable && *c == NavCell::Unknown)))
             .collect();
         Self { window, radius_cells, traversable, inflated }
     }
@@ -92,7 +93,7 @@ impl InflatedGrid {
 }
 
 /// The shortest way (8-connected, integer costs 10 / 14, no corner cutting) from `start` to the
-/// nearest traversable cell, moving over known-free cells only (inflated or not: the robot is
+/// nearest traversable cell, moving over cells that lean free only (inflated or not: the robot is
 /// already inside the inflation and must leave it, but never through a wall or the unknown).
 ///
 /// Returns the path from `start` (first) to the traversable cell (last); just `[start]` when
@@ -102,7 +103,7 @@ impl InflatedGrid {
 pub fn nearest_traversable(nav: &NavGrid, inflated: &InflatedGrid, start: Cell) -> Option<Vec<Cell>> {
     let window = *nav.window();
     let s = window.index(start)?;
-    let mut passable: Vec<bool> = nav.cells().iter().map(|c| *c == NavCell::Free).collect();
+    let mut passable: Vec<bool> = nav.cells().iter().map(|c| c.leans_free()).collect();
     passable[s] = true;
     let mut dist = vec![u32::MAX; window.len()];
     let mut parent = vec![usize::MAX; window.len()];

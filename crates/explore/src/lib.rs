@@ -7,7 +7,8 @@
 //!   over its written bounds, on which everything else plans;
 //! - [`inflation`]: obstacles grown by the robot's radius plus a margin (a disc), and the way out
 //!   when the estimated pose lies inside an inflated obstacle;
-//! - [`frontier`]: free cells next to unknown cells, grouped into frontiers with a size;
+//! - [`frontier`]: free cells next to unexplored cells, grouped into frontiers with a size and the
+//!   number of unexplored cells behind them;
 //! - [`region_growing`]: the closest frontier by path (Dijkstra-ordered region growing);
 //! - [`dstar_lite`]: D* Lite (Koenig and Likhachev 2002) with incremental repair;
 //! - [`pid`]: the seed's PID on the heading error and a waypoint follower;
@@ -53,10 +54,12 @@ pub mod pid;
 pub mod region_growing;
 
 pub use dstar_lite::{DStarLite, PlannerError};
-pub use explorer::{ExploreConfig, ExploreDecision, Explorer, Mode, SetAside, SetAsideReason, StopReason};
-pub use frontier::{Adjacency, Frontier, detect_frontiers};
+pub use explorer::{
+    ExploreConfig, ExploreDecision, Explorer, Mode, SetAside, SetAsideReason, StopReason, connected_space,
+};
+pub use frontier::{Adjacency, Frontier, detect_frontiers, unexplored_regions};
 pub use grid_window::GridWindow;
 pub use inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
 pub use nav_grid::{NavCell, NavGrid};
 pub use pid::{HeadingPid, PidConfig, Steer, WaypointFollower};
-pub use region_growing::{FrontierReach, NoFrontierReached, closest_frontier};
+pub use region_growing::{FrontierReach, NoFrontierReached, closest_frontier, closest_frontier_weighted};

@@ -10,19 +10,41 @@ use slam_core::{Cell, CellState, OccupancyGrid};
 /// What the planner believes about a cell.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum NavCell {
-    /// Not observed enough to say; never traversable, but what frontiers border.
+    /// Not observed enough to say; what frontiers border.
     Unknown,
-    /// Observed free.
+    /// The evidence leans free, but the map does not call it free yet (log-odds below zero, above
+    /// the map's free threshold: typically one free reading). Free for planning; unexplored for
+    /// frontiers, so one stray sonar cone makes no frontier, and the explorer keeps going until
+    /// the map itself calls the space free.
+    Tentative,
+    /// Free by the map's own threshold.
     Free,
     /// Observed occupied: an obstacle to inflate.
     Occupied,
+}
+
+impl NavCell {
+    /// True for cells the planner may treat as free space: [`Free`](NavCell::Free) and
+    /// [`Tentative`](NavCell::Tentative).
+    #[inline]
+    pub fn leans_free(self) -> bool {
+        matches!(self, NavCell::Free | NavCell::Tentative)
+    }
+
+    /// True for cells a frontier can border: [`Unknown`](NavCell::Unknown) and
+    /// [`Tentative`](NavCell::Tentative).
+    #[inline]
+    pub fn is_unexplored(self) -> bool {
+        matches!(self, NavCell::Unknown | NavCell::Tentative)
+    }
 }
 
 /// A map cell's class for planning (see [`NavGrid::from_map`]).
 fn planning_class(map: &OccupancyGrid, cell: Cell) -> NavCell {
     match map.state(cell) {
         CellState::Occupied => NavCell::Occupied,
-        _ if map.log_odds(cell) < 0.0 => NavCell::Free,
+        CellState::Free => NavCell::Free,
+        _ if map.log_odds(cell) < 0.0 => NavCell::Tentative,
         _ => NavCell::Unknown,
     }
 }
@@ -50,10 +72,12 @@ impl NavGrid {
     /// robot's cell), plus `margin_cells` of unknown on every side (so that frontiers on the edge of
     /// the written area still border unknown cells inside the array).
     ///
-    /// Cells are classified for planning, not by the map's display thresholds: occupied as the map
-    /// says, free as soon as the evidence leans free (log-odds below zero, i.e. one free reading),
-    /// unknown otherwise. A sonar clears a cell once per pass; waiting for the map's free threshold
-    /// (two readings with the defaults) left a fresh map with no free cell, hence no frontier.
+    /// Cells are classified by the map's thresholds (occupied, free), with one class in between:
+    /// [`NavCell::Tentative`] when the evidence leans free (log-odds below zero, i.e. one free
+    /// reading) without reaching the free threshold (two readings with the defaults). Planning
+    /// treats tentative cells as free (a sonar clears a cell once per pass; a plan that waited for
+    /// the threshold would not fit through the narrow cones of a fresh map), frontiers treat them
+    /// as unexplored (a single stray cone then makes no frontier).
     pub fn from_map(map: &OccupancyGrid, include: &[Cell], margin_cells: u32) -> Self {
         let mut lo = (i32::MAX, i32::MAX);
         let mut hi = (i32::MIN, i32::MIN);
@@ -78,8 +102,8 @@ impl NavGrid {
         Self { window, resolution_m, cells }
     }
 
-    /// A grid from text rows, for hand-made test maps: `#` occupied, `.` free, anything else
-    /// unknown. The first row is the *top* (highest `iy`), as a map is drawn; the lower-left
+    /// A grid from text rows, for hand-made test maps: `#` occupied, `.` free, `,` tentative,
+    /// anything else unknown. The first row is the *top* (highest `iy`), as a map is drawn; the lower-left
     /// character is cell `origin`. All rows must have the same length.
     pub fn from_rows(origin: Cell, resolution_m: f64, rows: &[&str]) -> Self {
         let height = rows.len();
@@ -91,6 +115,7 @@ impl NavGrid {
             match grid[row].get((c.ix - origin.ix) as usize) {
                 Some('#') => NavCell::Occupied,
                 Some('.') => NavCell::Free,
+                Some(',') => NavCell::Tentative,
                 _ => NavCell::Unknown,
             }
         })
@@ -124,14 +149,14 @@ impl NavGrid {
         }
     }
 
-    /// Marks the unknown cells whose centres lie within `radius_cells` of `center` as free: the
+    /// Marks the unknown and tentative cells whose centres lie within `radius_cells` of `center` as free: the
     /// robot stands there, so its footprint is free space even before a sonar has seen it (the
     /// crawler's sonars start at its rim and never observe the cells under it). Occupied cells are
     /// left alone.
     pub fn mark_footprint_free(&mut self, center: Cell, radius_cells: f64) {
         for (dx, dy) in disc_offsets(radius_cells) {
             let c = Cell::new(center.ix + dx, center.iy + dy);
-            if self.get(c) == NavCell::Unknown {
+            if self.get(c).is_unexplored() {
                 self.set(c, NavCell::Free);
             }
         }
@@ -160,6 +185,7 @@ mod tests {
         let mut map = OccupancyGrid::new(&GridConfig::default());
         map.set_log_odds(Cell::new(3, 4), 3.0, &pool);
         map.set_log_odds(Cell::new(4, 4), -2.0, &pool);
+        map.set_log_odds(Cell::new(4, 5), -0.4, &pool);
         let robot = Cell::new(-20, 2);
         let nav = NavGrid::from_map(&map, &[robot], 2);
         let (lo, hi) = map.written_bounds().unwrap();
@@ -169,6 +195,7 @@ mod tests {
         assert!(!nav.window().contains(Cell::new(hi.ix + 3, hi.iy)));
         assert_eq!(nav.get(Cell::new(3, 4)), NavCell::Occupied);
         assert_eq!(nav.get(Cell::new(4, 4)), NavCell::Free);
+        assert_eq!(nav.get(Cell::new(4, 5)), NavCell::Tentative);
         assert_eq!(nav.get(Cell::new(5, 4)), NavCell::Unknown);
         assert_eq!(nav.get(Cell::new(1000, 4)), NavCell::Unknown);
     }

@@ -54,12 +54,12 @@ pub enum NoFrontierReached {
 
 /// For every cell of the grid, the index of the frontier it is a goal cell of, or `u32::MAX`:
 /// traversable cells within `reach_cells` of a frontier cell, measured along 8-connected moves over
-/// known-free cells (costs 1 and 1.4, no corner cutting), so a goal never lies across a wall from its
+/// cells that lean free (costs 1 and 1.4, no corner cutting), so a goal never lies across a wall from its
 /// frontier. Where frontiers compete, the nearest wins (ties: lower index).
 pub fn goal_cells(nav: &NavGrid, inflated: &InflatedGrid, frontiers: &[Frontier], reach_cells: f64) -> Vec<u32> {
     let window = *inflated.window();
     let limit = (reach_cells.max(0.0) * STRAIGHT_COST as f64 + 1e-6) as u32;
-    let free: Vec<bool> = nav.cells().iter().map(|c| *c == NavCell::Free).collect();
+    let free: Vec<bool> = nav.cells().iter().map(|c| c.leans_free()).collect();
     let mut label = vec![u32::MAX; window.len()];
     let mut dist = vec![u32::MAX; window.len()];
     let mut heap = BinaryHeap::new();
@@ -107,6 +107,22 @@ pub fn closest_frontier(
     start: Cell,
     reach_cells: f64,
 ) -> Result<FrontierReach, NoFrontierReached> {
+    closest_frontier_weighted(nav, inflated, frontiers, start, reach_cells, 1)
+}
+
+/// [`closest_frontier`] with moves into unknown cells costing `unknown_cost_factor` times as much
+/// as moves into cells whose evidence leans free: the region then grows through mapped space
+/// first, and a frontier reached only across the unknown (behind an unmapped stretch of wall)
+/// comes out far. A factor of 1 is plain path length.
+pub fn closest_frontier_weighted(
+    nav: &NavGrid,
+    inflated: &InflatedGrid,
+    frontiers: &[Frontier],
+    start: Cell,
+    reach_cells: f64,
+    unknown_cost_factor: u32,
+) -> Result<FrontierReach, NoFrontierReached> {
+    let unknown_cost_factor = unknown_cost_factor.max(1);
     if frontiers.is_empty() {
         return Err(NoFrontierReached::NoFrontiers);
     }
@@ -130,7 +146,9 @@ pub fn closest_frontier(
             return Ok(FrontierReach { frontier: goal[u] as usize, goal: window.cell_at(u), path_cost: d, expanded });
         }
         for (n, diagonal) in window.moves(u, passable) {
-            let nd = d + if diagonal { DIAGONAL_COST } else { STRAIGHT_COST };
+            let step = if diagonal { DIAGONAL_COST } else { STRAIGHT_COST };
+            let factor = if nav.cells()[n] == NavCell::Unknown { unknown_cost_factor } else { 1 };
+            let nd = d + step * factor;
             if nd < dist[n] {
                 dist[n] = nd;
                 heap.push(Reverse((nd, n)));

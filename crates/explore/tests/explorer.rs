@@ -120,7 +120,7 @@ fn explore(world: &World, start: Pose2, max_steps: usize) -> Run {
 fn explores_two_rooms_fully_and_stops_with_explored() {
     let world = World::two_rooms(8);
     let run = explore(&world, Pose2::new(0.3, 0.6, 0.0), 3000);
-    assert_eq!(run.reason, StopReason::Explored, "after {} steps", run.steps);
+    assert!(matches!(run.reason, StopReason::Explored { .. }), "after {} steps", run.steps);
     let (known, total) = world
         .free_cells()
         .fold((0, 0), |(k, t), c| (k + (run.map.state(c) == slam_core::CellState::Free) as usize, t + 1));
@@ -130,7 +130,7 @@ fn explores_two_rooms_fully_and_stops_with_explored() {
     // The second room was visited, not just seen: its far wall is mapped.
     assert!(run.map.is_occupied(Cell::new(45, 12)));
     assert!(run.explorer.frontiers().is_empty());
-    assert_eq!(run.explorer.stop_reason(), Some(StopReason::Explored));
+    assert!(matches!(run.explorer.stop_reason(), Some(StopReason::Explored { .. })));
 }
 
 #[test]
@@ -183,7 +183,7 @@ fn a_pose_inside_an_inflated_obstacle_first_escapes_to_free_space() {
     assert!(cmd.dx_m > 0.0 && cmd.dyaw_rad > 0.0, "{cmd:?}"); // east, turning a little north
     // The whole run from there still explores everything.
     let run = explore(&world, pose, 3000);
-    assert_eq!(run.reason, StopReason::Explored);
+    assert!(matches!(run.reason, StopReason::Explored { .. }));
 }
 
 #[test]

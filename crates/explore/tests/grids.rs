@@ -1,15 +1,19 @@
-//! Frontier detection, inflation, the way out of an inflated obstacle and region growing on small
-//! hand-made grids.
+//! Frontier detection (tentative cells, the unexplored space behind a frontier), inflation, the way
+//! out of an inflated obstacle, region growing (plain and with costly unknown cells) and the robot's
+//! connected free space on small hand-made grids.
 
 use explore::region_growing::goal_cells;
 use explore::{
-    Adjacency, GridWindow, InflatedGrid, NavCell, NavGrid, NoFrontierReached, closest_frontier, detect_frontiers,
-    inflation_radius_cells, nearest_traversable,
+    Adjacency, Frontier, GridWindow, InflatedGrid, NavCell, NavGrid, NoFrontierReached, closest_frontier,
+    closest_frontier_weighted, connected_space, detect_frontiers, inflation_radius_cells, nearest_traversable,
+    unexplored_regions,
 };
 use slam_core::Cell;
 use std::collections::BTreeSet;
 
 const RES: f64 = 0.05;
+/// Region growing's cost of a straight move.
+const STRAIGHT: u32 = 10;
 
 fn frontier_cells(nav: &NavGrid, adjacency: Adjacency, min: usize) -> Vec<BTreeSet<(i32, i32)>> {
     detect_frontiers(nav, adjacency, min, |_| false)
@@ -228,4 +232,106 @@ fn goal_cells_reach_around_frontier_cells() {
     let reach = closest_frontier(&nav, &inflated, &frontiers, Cell::new(3, 8), 2.0).unwrap();
     assert_eq!(reach.goal, Cell::new(3, 3));
     assert_eq!(reach.path_cost, 50);
+}
+
+#[test]
+fn tentative_cells_are_free_for_planning_and_unexplored_for_frontiers() {
+    // `,` cells lean free (one sonar reading) without reaching the map's free threshold.
+    let nav = NavGrid::from_rows(Cell::new(0, 0), RES, &["######", "#..,,#", "#..,,#", "######"]);
+    // Frontier cells are the confirmed-free cells next to tentative ones; no frontier is made of
+    // tentative cells.
+    assert_eq!(frontier_cells(&nav, Adjacency::Four, 1), vec![BTreeSet::from([(2, 1), (2, 2)])]);
+    // The planner may cross tentative cells.
+    let inflated = InflatedGrid::new(&nav, 0.0);
+    assert!(inflated.is_traversable(Cell::new(3, 1)));
+    assert!(inflated.is_traversable(Cell::new(4, 2)));
+    assert!(!inflated.is_traversable(Cell::new(5, 2)));
+    // A single stray cone (tentative cells in the unknown) makes no frontier at all.
+    let stray = NavGrid::from_rows(Cell::new(0, 0), RES, &["?????", "?,,,?", "?????"]);
+    assert!(frontier_cells(&stray, Adjacency::Four, 1).is_empty());
+}
+
+#[test]
+fn frontiers_know_how_much_unexplored_space_lies_behind_them() {
+    // A mapped room with a 1-cell hole in the middle and an open side to the east.
+    let nav =
+        NavGrid::from_rows(Cell::new(0, 0), RES, &["#########", "#.......?", "#...?...?", "#.......?", "#########"]);
+    let (region, sizes) = unexplored_regions(&nav);
+    let hole = region[nav.window().index(Cell::new(4, 2)).unwrap()] as usize;
+    let east = region[nav.window().index(Cell::new(8, 2)).unwrap()] as usize;
+    assert_eq!(sizes[hole], 1);
+    // The east column touches the grid's edge: the unknown beyond it has no end.
+    assert!(sizes[east] >= nav.window().len());
+    assert_eq!(region[nav.window().index(Cell::new(1, 1)).unwrap()], u32::MAX);
+    let frontiers = detect_frontiers(&nav, Adjacency::Four, 1, |_| false);
+    assert_eq!(frontiers.len(), 2);
+    let gains: BTreeSet<usize> = frontiers.iter().map(|f| f.unexplored_cells).collect();
+    assert!(gains.contains(&1), "{gains:?}");
+    assert!(gains.iter().any(|&g| g >= nav.window().len()), "{gains:?}");
+    // A closed pocket of 2 x 3 unknown cells: every frontier around it counts 6.
+    let pocket =
+        NavGrid::from_rows(Cell::new(0, 0), RES, &["######", "#....#", "#.??.#", "#.??.#", "#.??.#", "######"]);
+    let f = detect_frontiers(&pocket, Adjacency::Four, 1, |_| false);
+    assert!(!f.is_empty());
+    assert!(f.iter().all(|f| f.unexplored_cells == 6), "{f:?}");
+}
+
+#[test]
+fn unknown_cells_can_cost_more_than_free_ones() {
+    // A free room with an unknown block between the robot (west) and a frontier cell (east).
+    let nav = NavGrid::from_rows(
+        Cell::new(0, 0),
+        RES,
+        &[
+            "###########", // iy 6
+            "#.........#", // iy 5: the way round
+            "#..?????..#", // iy 4
+            "#..?????..#", // iy 3
+            "#..?????..#", // iy 2
+            "#..?????..#", // iy 1
+            "###########", // iy 0
+        ],
+    );
+    let target = Cell::new(9, 2);
+    let frontier = Frontier { cells: vec![target], centroid_m: nav.center_m(target), unexplored_cells: 100 };
+    let robot = Cell::new(1, 2);
+    let through = InflatedGrid::with_unknown(&nav, 0.0, true);
+    let plain = closest_frontier_weighted(&nav, &through, std::slice::from_ref(&frontier), robot, 0.0, 1).unwrap();
+    assert_eq!(plain.path_cost, 80, "straight through the unknown");
+    assert_eq!(closest_frontier(&nav, &through, std::slice::from_ref(&frontier), robot, 0.0), Ok(plain));
+    // Costly unknown cells: the region grows round over the free cells (diagonals may brush an
+    // unknown corner, so at most as long as with the unknown blocked) and enters no unknown cell.
+    let round = closest_frontier(&nav, &InflatedGrid::new(&nav, 0.0), std::slice::from_ref(&frontier), robot, 0.0)
+        .unwrap()
+        .path_cost;
+    assert!(round > 80);
+    let weighted = closest_frontier_weighted(&nav, &through, std::slice::from_ref(&frontier), robot, 0.0, 100).unwrap();
+    assert!(weighted.path_cost > plain.path_cost && weighted.path_cost <= round, "{}", weighted.path_cost);
+    assert!(weighted.path_cost < 100 * STRAIGHT);
+    // A factor in between gives a path in between: partly round, partly through the unknown.
+    let two = closest_frontier_weighted(&nav, &through, std::slice::from_ref(&frontier), robot, 0.0, 2).unwrap();
+    assert!(plain.path_cost < two.path_cost && two.path_cost <= weighted.path_cost, "{}", two.path_cost);
+}
+
+#[test]
+fn free_patches_behind_walls_are_not_connected_to_the_robot() {
+    // The robot's room, a wall, and a patch of stray-cone free cells beyond it in the unknown.
+    let nav = NavGrid::from_rows(
+        Cell::new(0, 0),
+        RES,
+        &["?????????????", "#####????????", "#...#?..?????", "#...#?..?????", "#####????????"],
+    );
+    let inflated = InflatedGrid::with_unknown(&nav, 1.0, true);
+    let connected = connected_space(&nav, &inflated, Cell::new(2, 2));
+    let at = |c: Cell| connected[nav.window().index(c).unwrap()];
+    assert!(at(Cell::new(1, 1)) && at(Cell::new(3, 2)));
+    assert!(!at(Cell::new(6, 2)), "the patch behind the wall is isolated");
+    // A gap in the wall narrower than the inflated robot still connects over free cells.
+    let gap = NavGrid::from_fn(*nav.window(), RES, |c| {
+        if c == Cell::new(4, 2) || c == Cell::new(5, 2) { NavCell::Free } else { nav.get(c) }
+    });
+    let gap_inflated = InflatedGrid::with_unknown(&gap, 1.0, true);
+    assert!(!gap_inflated.is_traversable(Cell::new(4, 2)));
+    let connected = connected_space(&gap, &gap_inflated, Cell::new(2, 2));
+    assert!(connected[gap.window().index(Cell::new(6, 2)).unwrap()]);
 }
