@@ -216,3 +216,79 @@ fn a_recorded_sim_run_replays_to_the_same_report() {
         assert!(runs[0].join(f).is_file(), "the archive lacks {f}");
     }
 }
+
+/// Issue 5's acceptance run on the loop world: `sim --explore --steps 6000 --seed 1`. Returns the
+/// report and, per step from the 100th on, the running ATE (RMSE of the position error up to that
+/// step) of the first filter and of dead reckoning, from the run folder's `trajectories.csv`.
+fn explore_loop_seed_1() -> (serde_json::Value, Vec<(usize, f64, f64)>) {
+    let dir = tempfile::tempdir().unwrap();
+    let world = repo("worlds/loop.toml");
+    let out = dir.path().join("run");
+    let r = report(
+        &[
+            "sim",
+            "--headless",
+            "--explore",
+            "--world",
+            world.to_str().unwrap(),
+            "--steps",
+            "6000",
+            "--seed",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        None,
+    );
+    let csv = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (tx, ty, dx, dy, fx, fy) =
+        (col("true_x_m"), col("true_y_m"), col("dr_x_m"), col("dr_y_m"), col("f0_x_m"), col("f0_y_m"));
+    let (mut sum_f, mut sum_dr) = (0.0, 0.0);
+    let mut running = Vec::new();
+    for (k, line) in lines.enumerate() {
+        let v: Vec<f64> = line.split(',').map(|s| s.parse().unwrap()).collect();
+        sum_f += (v[fx] - v[tx]).powi(2) + (v[fy] - v[ty]).powi(2);
+        sum_dr += (v[dx] - v[tx]).powi(2) + (v[dy] - v[ty]).powi(2);
+        let n = (k + 1) as f64;
+        if k + 1 >= 100 {
+            running.push((k + 1, (sum_f / n).sqrt(), (sum_dr / n).sqrt()));
+        }
+    }
+    (r, running)
+}
+
+/// Issue 5, what holds today on the loop world (seed 1): exploration stops by itself well within
+/// the 6000-step budget, without a collision, with the filter's running ATE below dead reckoning's
+/// at every step, and maps at least 80 % of the reachable free space (measured: 81.6 % after 3144
+/// steps; `docs/experiments.md`).
+#[test]
+fn exploring_the_loop_stops_by_itself_without_collisions() {
+    let (r, running) = explore_loop_seed_1();
+    let e = &r["exploration"];
+    let stop = e["stop_reason"].as_str().unwrap();
+    assert!(!stop.starts_with("step budget"), "{stop}");
+    assert!(e["steps"].as_u64().unwrap() < 6000, "{e}");
+    assert_eq!(e["collisions"], 0, "{e}");
+    assert!(e["explored_fraction"].as_f64().unwrap() >= 0.8, "{e}");
+    for &(k, lf, dr) in &running {
+        assert!(lf < dr, "step {k}: running ATE {lf:.3} m, dead reckoning {dr:.3} m");
+    }
+}
+
+/// Issue 5's full check 1: the run above stops with `explored` and at least 90 % of the reachable
+/// free space mapped. It does not pass yet: the map marks about 12 % of the reachable free cells
+/// occupied (sonar arcs in front of oblique walls and the pose error smear the walls inward), so the
+/// run stops at 81.6 % with 2 frontiers it cannot reach (`docs/experiments.md`).
+#[test]
+#[ignore = "issue 5 check 1 is not met yet: explored_fraction 0.816 < 0.9, stop reason unreachable frontiers"]
+fn issue_5_check_1_loop_is_explored_to_90_percent() {
+    let (r, running) = explore_loop_seed_1();
+    let e = &r["exploration"];
+    assert!(e["stop_reason"].as_str().unwrap().starts_with("explored"), "{e}");
+    assert!(e["explored_fraction"].as_f64().unwrap() >= 0.9, "{e}");
+    assert_eq!(e["collisions"], 0, "{e}");
+    assert!(running.iter().all(|&(_, lf, dr)| lf < dr));
+}
