@@ -86,6 +86,13 @@ pub struct ExploreConfig {
     /// default true). Sonar maps are narrow cones of free space that an inflated robot does not fit
     /// through; the front sonar sees what lies ahead before the robot walks into it.
     pub plan_through_unknown: bool,
+    /// Check every translation against the current map before issuing it (default false): a step
+    /// whose middle or end cell lies within radius + margin of a cell the map now calls occupied,
+    /// and nearer to it than the robot's cell is, is not taken; the explorer searches again on the
+    /// current map, and if the new path's first step fails too, turns on the spot instead. Without
+    /// it a plan is followed for `steps_per_plan` commands (and a direct walk to its end) on the
+    /// snapshot of the last search, even after the front sonar has mapped the wall it runs into.
+    pub guard_steps: bool,
     /// Point-based navigation: step length, turn limit, tolerance and PID gains.
     pub pid: PidConfig,
 }
@@ -111,6 +118,7 @@ impl Default for ExploreConfig {
             max_steps: 100_000,
             nav_margin_cells: 2,
             plan_through_unknown: true,
+            guard_steps: false,
             pid: PidConfig::default(),
         }
     }
@@ -270,6 +278,8 @@ pub struct Explorer {
     searches: u64,
     /// Looks around in a row because no frontier could be reached.
     blocked_looks: u32,
+    /// Translations refused by the step guard.
+    guarded_steps: u64,
 }
 
 impl Explorer {
@@ -294,6 +304,7 @@ impl Explorer {
             inflated: None,
             searches: 0,
             blocked_looks: 0,
+            guarded_steps: 0,
         }
     }
 
@@ -323,13 +334,26 @@ impl Explorer {
             && self.steps_since_search < self.config.steps_per_plan
             && let Steer::Move(cmd) = self.follower.step(pose)
         {
-            return self.emit(cmd);
+            if self.step_is_clear(map, pose, &cmd) {
+                return self.emit(cmd);
+            }
+            // The map now shows an obstacle in the way: plan again on the current map.
+            self.guarded_steps += 1;
         }
         for _ in 0..MAX_SEARCHES_PER_CALL {
             match self.search(map, pose) {
                 Search::Follow => {
                     if let Steer::Move(cmd) = self.follower.step(pose) {
-                        return self.emit(cmd);
+                        if self.step_is_clear(map, pose, &cmd) {
+                            return self.emit(cmd);
+                        }
+                        // Even the fresh plan's first step runs into the mapped obstacle (the
+                        // planner works on cell centres, the pose is continuous): turn on the spot
+                        // so the sonars look, and search again next time.
+                        self.guarded_steps += 1;
+                        self.mode = Mode::LookAround;
+                        self.steps_since_search = self.config.steps_per_plan;
+                        return self.emit(MotionCommand::new(0.0, 0.0, self.config.pid.max_turn_rad));
                     }
                     // Already at the goal (within the PID's tolerance) but the frontier is still
                     // there: look around so the sonars sweep it, and let the next search count
@@ -376,6 +400,12 @@ impl Explorer {
     /// Commands issued so far.
     pub fn steps(&self) -> u64 {
         self.steps
+    }
+
+    /// Translations refused so far because the current map showed an obstacle in the way
+    /// ([`ExploreConfig::guard_steps`]).
+    pub fn guarded_steps(&self) -> u64 {
+        self.guarded_steps
     }
 
     /// Frontier searches run so far.
@@ -489,6 +519,52 @@ impl Explorer {
         let mut frontiers = detect_frontiers(nav, c.frontier_adjacency, c.min_frontier_cells, exclude);
         frontiers.retain(|f| f.unexplored_cells >= c.min_unexplored_cells);
         frontiers
+    }
+
+    /// Whether `cmd` from `pose` keeps the robot out of the inflation of what `map` calls occupied
+    /// now, or at least does not bring it nearer (see [`ExploreConfig::guard_steps`]). Distances
+    /// are cell centre to cell centre, as in [`InflatedGrid`]; occupied cells inside the footprint
+    /// of the robot's cell are ignored, as the planning snapshot ignores them.
+    fn step_is_clear(&self, map: &OccupancyGrid, pose: &Pose2, cmd: &MotionCommand) -> bool {
+        let c = &self.config;
+        if !c.guard_steps || (cmd.dx_m == 0.0 && cmd.dy_m == 0.0) {
+            return true;
+        }
+        let geometry = *map.geometry();
+        let res = geometry.resolution_m();
+        let radius = inflation_radius_cells(c.robot_radius_m, c.inflation_margin_m, res);
+        let footprint = c.robot_radius_m / res;
+        let start = geometry.cell_of(pose.x_m, pose.y_m);
+        // Squared distance (cells) from `cell` to the nearest occupied cell within `reach`.
+        let nearest = |cell: Cell, reach: f64| -> Option<i64> {
+            let r = reach.ceil() as i32;
+            let mut best: Option<i64> = None;
+            for dy in -r..=r {
+                for dx in -r..=r {
+                    let d2 = i64::from(dx * dx + dy * dy);
+                    if d2 as f64 > reach * reach || best.is_some_and(|b| b <= d2) {
+                        continue;
+                    }
+                    let o = Cell::new(cell.ix + dx, cell.iy + dy);
+                    let (fx, fy) = (f64::from(o.ix - start.ix), f64::from(o.iy - start.iy));
+                    if fx * fx + fy * fy <= footprint * footprint {
+                        continue;
+                    }
+                    if map.state(o) == slam_core::CellState::Occupied {
+                        best = Some(d2);
+                    }
+                }
+            }
+            best
+        };
+        let here = nearest(start, radius + 2.0);
+        [0.5, 1.0].iter().all(|&t| {
+            let (x, y) = pose.transform_point(t * cmd.dx_m, t * cmd.dy_m);
+            match nearest(geometry.cell_of(x, y), radius) {
+                None => true,
+                Some(d2) => here.is_some_and(|h| d2 >= h),
+            }
+        })
     }
 
     fn search(&mut self, map: &OccupancyGrid, pose: &Pose2) -> Search {

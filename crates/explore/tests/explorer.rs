@@ -203,3 +203,47 @@ fn the_viewer_sees_frontiers_goal_and_path() {
     let (total, _) = explorer.planner_expansions().unwrap();
     assert!(total > 0);
 }
+
+/// Issue 5 on the intel building: the crawler walked on along a plan made on the last search's
+/// snapshot into a wall the front sonar had mapped since. With `guard_steps` the next translation
+/// is checked against the current map; without it the stale plan is followed into the wall.
+#[test]
+fn a_wall_mapped_after_the_search_stops_the_stale_plan() {
+    let world = World::two_rooms(8);
+    let pool = TilePool::new(16);
+    let mut map = OccupancyGrid::new(&GridConfig::default());
+    // Facing the first waypoint of the plan (north), so the first command walks.
+    let pose = Pose2::new(0.3, 0.6, std::f64::consts::FRAC_PI_2);
+    world.sense(&mut map, &pool, &pose, 12);
+    let second_step = |guard_steps: bool| {
+        let mut map = map.clone();
+        let mut explorer = Explorer::new(ExploreConfig { guard_steps, ..ExploreConfig::default() });
+        let ExploreDecision::Move(first) = explorer.next_command(&map, &pose) else {
+            panic!("expected a move");
+        };
+        assert_eq!(explorer.mode(), explore::Mode::Planned);
+        assert!(first.dx_m > 0.0, "walks at once: {first:?}");
+        let moved = first.apply(&pose);
+        // A block of wall 0.15 m ahead of the robot, just seen.
+        let (ax, ay) = moved.transform_point(0.15 + 0.05, 0.0);
+        let centre = Cell::new((ax / RES).floor() as i32, (ay / RES).floor() as i32);
+        let mut block = Vec::new();
+        for dy in -2..=2 {
+            for dx in 0..=1 {
+                let c = Cell::new(centre.ix + dx, centre.iy + dy);
+                map.set_log_odds(c, 3.0, &pool);
+                block.push(c);
+            }
+        }
+        let ExploreDecision::Move(cmd) = explorer.next_command(&map, &moved) else {
+            panic!("expected a move");
+        };
+        let (x, y) = moved.transform_point(cmd.dx_m, cmd.dy_m);
+        let end = Cell::new((x / RES).floor() as i32, (y / RES).floor() as i32);
+        let radius = (explorer.config().robot_radius_m + explorer.config().inflation_margin_m) / RES;
+        let d = |c: &Cell| f64::from(c.ix - end.ix).hypot(f64::from(c.iy - end.iy));
+        block.iter().map(d).fold(f64::INFINITY, f64::min) > radius
+    };
+    assert!(!second_step(false), "without the guard the stale plan steps into the new wall's inflation");
+    assert!(second_step(true), "with the guard the step keeps clear of the new wall");
+}
