@@ -92,6 +92,7 @@ pub struct ExploreConfig {
     /// current map, and if the new path's first step fails too, turns on the spot instead. Without
     /// it a plan is followed for `steps_per_plan` commands (and a direct walk to its end) on the
     /// snapshot of the last search, even after the front sonar has mapped the wall it runs into.
+    /// Escapes from inside the inflation are not guarded (they are planned afresh at each search).
     pub guard_steps: bool,
     /// Point-based navigation: step length, turn limit, tolerance and PID gains.
     pub pid: PidConfig,
@@ -527,7 +528,9 @@ impl Explorer {
     /// of the robot's cell are ignored, as the planning snapshot ignores them.
     fn step_is_clear(&self, map: &OccupancyGrid, pose: &Pose2, cmd: &MotionCommand) -> bool {
         let c = &self.config;
-        if !c.guard_steps || (cmd.dx_m == 0.0 && cmd.dy_m == 0.0) {
+        // An escape is planned afresh on the current map at every search and has to pass near
+        // obstacles to leave the inflation: guarding it would refuse the same path forever.
+        if !c.guard_steps || self.mode == Mode::Escape || (cmd.dx_m == 0.0 && cmd.dy_m == 0.0) {
             return true;
         }
         let geometry = *map.geometry();

@@ -16,7 +16,7 @@ pub mod replay;
 pub mod scene;
 pub mod sim;
 
-use anyhow::{Result, anyhow};
+use anyhow::{Context, Result, anyhow};
 use eframe::egui;
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -61,6 +61,11 @@ impl<D: FrameDriver> eframe::App for Window<D> {
 
 /// Opens the window on `driver` and runs until it is closed; returns the driver's error, if any.
 pub fn run_window<D: FrameDriver + 'static>(title: &str, driver: D) -> Result<()> {
+    // The window's thread (eframe needs the main thread) joins a rayon pool as one of its workers,
+    // so the filters' parallel steps start from a worker, as they do inside `ThreadPool::install`
+    // in headless runs: no detour through the global pool's injector, which allocates.
+    let _pool =
+        rayon::ThreadPoolBuilder::new().use_current_thread().build().context("starting the viewer's thread pool")?;
     let failure = Rc::new(RefCell::new(None));
     let window = Window { driver, failure: failure.clone() };
     let options = eframe::NativeOptions {
