@@ -191,6 +191,17 @@ impl OccupancyGrid {
         self.tiles_h = nh;
     }
 
+    /// The tile in `entry`, made this grid's own: a fresh unknown tile where none was written, a
+    /// copy where the tile is shared (both from `pool` when it has a spare).
+    #[inline]
+    fn unique_tile<'a>(entry: &'a mut Option<Arc<Tile>>, pool: &TilePool) -> &'a mut Tile {
+        let tile = entry.get_or_insert_with(|| pool.unknown());
+        if Arc::get_mut(tile).is_none() {
+            *tile = pool.copy_of(tile);
+        }
+        Arc::get_mut(tile).expect("tile is unique after copy-on-write")
+    }
+
     /// Adds `delta` to a cell's log-odds, clamped to the configured range. The cell must lie inside
     /// a rectangle given to [`reserve_cells`](Self::reserve_cells) (else the update is dropped and
     /// `false` returned). A shared tile is copied first, from `pool` when it has a spare.
@@ -199,15 +210,7 @@ impl OccupancyGrid {
         let Some((slot, local)) = self.slot_of(cell) else {
             return false;
         };
-        let entry = &mut self.tiles[slot];
-        let tile = match entry {
-            Some(tile) => tile,
-            None => entry.insert(pool.unknown()),
-        };
-        if Arc::get_mut(tile).is_none() {
-            *tile = pool.copy_of(tile);
-        }
-        let tile = Arc::get_mut(tile).expect("tile is unique after copy-on-write");
+        let tile = Self::unique_tile(&mut self.tiles[slot], pool);
         let v = &mut tile.log_odds[local];
         *v = (*v + delta).clamp(self.min_log_odds, self.max_log_odds);
         true
@@ -236,15 +239,7 @@ impl OccupancyGrid {
         let Some((slot, _)) = self.slot_of(Cell::new(tile_x << TILE_SHIFT, tile_y << TILE_SHIFT)) else {
             return false;
         };
-        let entry = &mut self.tiles[slot];
-        let tile = match entry {
-            Some(tile) => tile,
-            None => entry.insert(pool.unknown()),
-        };
-        if Arc::get_mut(tile).is_none() {
-            *tile = pool.copy_of(tile);
-        }
-        let tile = Arc::get_mut(tile).expect("tile is unique after copy-on-write");
+        let tile = Self::unique_tile(&mut self.tiles[slot], pool);
         let (lo, hi) = (self.min_log_odds, self.max_log_odds);
         for (v, &delta) in tile.log_odds[start..start + deltas.len()].iter_mut().zip(deltas) {
             *v = (*v + delta).clamp(lo, hi);
