@@ -417,12 +417,14 @@ mod tests {
         fn row_spans_match_the_cell_by_cell_definition(
             x in -3.0f64..3.0, y in -3.0f64..3.0, yaw in -7.0f64..7.0,
             range in 0.0f64..4.5, no_echo in proptest::bool::ANY,
-            opening_deg in 5.0f64..120.0, fraction in 0.0f64..=1.0, depth in 0.0f64..0.3,
+            opening_deg in 5.0f64..200.0, fraction in 0.0f64..=1.0, depth in 0.0f64..0.3,
+            clear in 0.0f64..3.0, passes in 1usize..=6,
             resolution in proptest::sample::select(vec![0.025, 0.05, 0.1]),
         ) {
             let model = InverseSonarModel::new(&InverseSonarConfig {
                 free_cone_fraction: fraction,
                 obstacle_depth_m: depth,
+                no_echo_clear_m: clear,
                 ..InverseSonarConfig::default()
             });
             let mount = SonarMount { opening_rad: opening_deg.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
@@ -431,8 +433,9 @@ mod tests {
             let pool = TilePool::new(64);
             let pose = Pose2::new(x, y, yaw);
             let (mut fast, mut slow) = (OccupancyGrid::new(&config), OccupancyGrid::new(&config));
-            // Twice, so that the second pass also meets clamped cells.
-            for _ in 0..2 {
+            // Up to six passes: 6 x 0.9 and 6 x -0.4 pass the clamp limits 3.5 and -2. Openings of
+            // 180 degrees and more bound the rows by the disc alone.
+            for _ in 0..passes {
                 model.integrate(&mut fast, &pose, &mount, reading, &pool);
                 reference_integrate(&model, &mut slow, &pose, &mount, reading, &pool);
             }
