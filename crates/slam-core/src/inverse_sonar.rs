@@ -22,7 +22,7 @@ use crate::cell::Cell;
 use crate::occupancy_grid::OccupancyGrid;
 use crate::pose::Pose2;
 use crate::sensors::{SonarMount, SonarReading};
-use crate::tile::{TILE_CELLS, TILE_SHIFT, TILE_SIDE, TilePool};
+use crate::tile::{TILE_SHIFT, TILE_SIDE, TilePool};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the inverse sonar model.
@@ -94,7 +94,9 @@ impl InverseSonarModel {
             Some(z) => z + self.half_depth_m,
             None => self.no_echo_clear_m.min(mount.max_range_m),
         };
-        if reach_m <= 0.0 {
+        let pose_is_finite =
+            [world_from_sensor.x_m, world_from_sensor.y_m, world_from_sensor.yaw_rad].iter().all(|v| v.is_finite());
+        if !(reach_m > 0.0 && pose_is_finite) {
             return;
         }
         let half = mount.half_opening_rad();
@@ -139,47 +141,55 @@ impl InverseSonarModel {
             occupied: self.occupied,
             free: self.free,
         };
-        let span = ConeRowSpan::new(world_from_sensor.yaw_rad, half, reach_m, geometry.resolution_m());
-        // Tile by tile, and within a tile only over the cells of each row the cone can reach: the
-        // per-cell test below is the model's definition; the spans only skip cells it would reject,
-        // and the tiles batch the lookup and copy-on-write (once per tile, not per cell).
-        let mut deltas = [0.0f32; TILE_CELLS];
-        let side = TILE_SIDE as usize;
+        // Cones narrower than a half plane (every sonar) are cut into runs row by row; wider ones
+        // go cell by cell, as do the rare rows the cut cannot decide (`ConeRows::runs`).
+        let rows = (half < ConeRows::MAX_HALF_OPENING_RAD).then(|| {
+            let free_half = (self.free_cone_fraction < 1.0).then_some(half * self.free_cone_fraction);
+            ConeRows::new(&test, world_from_sensor.yaw_rad, half, free_half, (min.ix, max.ix))
+        });
         for tile_y in (min.iy >> TILE_SHIFT)..=(max.iy >> TILE_SHIFT) {
             let row0 = tile_y << TILE_SHIFT;
-            let mut spans = [None; TILE_SIDE as usize];
-            let (mut cols_lo, mut cols_hi) = (i32::MAX, i32::MIN);
+            // The non-empty runs of the rows of this band of tiles, with their row in the band.
+            let mut band = [(0usize, CellRun::EMPTY); 3 * TILE_SIDE as usize];
+            let mut band_len = 0;
             for iy in min.iy.max(row0)..=max.iy.min(row0 + TILE_SIDE - 1) {
                 let dy = geometry.center_of(Cell::new(0, iy)).1 - oy;
-                let cells = span.cells(ox, dy, min.ix, max.ix);
-                if let Some((lo, hi)) = cells {
-                    (cols_lo, cols_hi) = (cols_lo.min(lo), cols_hi.max(hi));
-                    spans[(iy - row0) as usize] = Some((dy, lo, hi));
-                }
-            }
-            if cols_lo > cols_hi {
-                continue;
-            }
-            for tile_x in (cols_lo >> TILE_SHIFT)..=(cols_hi >> TILE_SHIFT) {
-                let col0 = tile_x << TILE_SHIFT;
-                // The rows of this tile the cone touches: only those are written back.
-                let (mut first_row, mut last_row) = (side, 0);
-                for (ly, row_span) in spans.iter().enumerate() {
-                    let Some((dy, lo, hi)) = *row_span else {
-                        continue;
-                    };
-                    let (lo, hi) = (lo.max(col0), hi.min(col0 + TILE_SIDE - 1));
-                    if lo <= hi {
-                        let row = ly * side + (lo - col0) as usize;
-                        if test.row(lo, dy, &mut deltas[row..row + (hi - lo + 1) as usize]) {
-                            (first_row, last_row) = (first_row.min(ly), ly);
+                match rows.as_ref().and_then(|r| r.runs(dy)) {
+                    Some(runs) => {
+                        for run in runs.into_iter().filter(|r| r.first <= r.last) {
+                            band[band_len] = ((iy - row0) as usize, run);
+                            band_len += 1;
+                        }
+                    }
+                    None => {
+                        for ix in min.ix..=max.ix {
+                            let delta = test.delta(ix, dy);
+                            if delta != 0.0 {
+                                grid.add_log_odds(Cell::new(ix, iy), delta, pool);
+                            }
                         }
                     }
                 }
-                if first_row <= last_row {
-                    let rows = &mut deltas[first_row * side..(last_row + 1) * side];
-                    grid.add_log_odds_tile_rows(tile_x, tile_y, first_row, rows, pool);
-                    rows.fill(0.0);
+            }
+            let band = &band[..band_len];
+            let Some(cols_lo) = band.iter().map(|(_, r)| r.first).min() else {
+                continue;
+            };
+            let cols_hi = band.iter().map(|(_, r)| r.last).max().unwrap_or(cols_lo);
+            for tile_x in (cols_lo >> TILE_SHIFT)..=(cols_hi >> TILE_SHIFT) {
+                let (col0, col1) = (tile_x << TILE_SHIFT, (tile_x << TILE_SHIFT) + TILE_SIDE - 1);
+                // Only tiles a run reaches are written (and so copied when shared).
+                if !band.iter().any(|(_, r)| r.first <= col1 && r.last >= col0) {
+                    continue;
+                }
+                let Some(mut tile) = grid.tile_writer(tile_x, tile_y, pool) else {
+                    continue;
+                };
+                for &(row, run) in band {
+                    if run.first <= col1 && run.last >= col0 {
+                        let (first, last) = (run.first.max(col0) - col0, run.last.min(col1) - col0);
+                        tile.add_run(row, first as usize, last as usize, run.delta);
+                    }
                 }
             }
         }
@@ -190,7 +200,7 @@ impl InverseSonarModel {
 /// `across <= along * tan(half)`, `r <= reach`) gains `occupied` on the arc (`|r - z| <= depth/2`)
 /// and `free` short of it when near the axis (`across <= along * tan(free part)`). Distances are
 /// compared squared (`r^2` against squared thresholds): the same test in exact arithmetic, and
-/// without a square root per cell (a per-cell `hypot` was 10 % of a filter step).
+/// without a square root per cell.
 struct ConeCellTest {
     ox: f64,
     sin: f64,
@@ -208,91 +218,224 @@ struct ConeCellTest {
 }
 
 impl ConeCellTest {
-    /// Writes the increments of the cells `ix_lo ..` of the row whose centres lie `dy` above the
-    /// apex into `out` (one per cell, 0 for untouched cells); true when any is non-zero. The loop
-    /// has no branches, so that it vectorizes.
+    /// The offsets of cell `ix`'s centre from the apex along and across the axis, and squared,
+    /// in a row whose centres lie `dy` above the apex.
     #[inline]
-    fn row(&self, ix_lo: i32, dy: f64, out: &mut [f32]) -> bool {
-        let mut any = false;
-        for (k, out) in out.iter_mut().enumerate() {
-            let dx = ((ix_lo + k as i32) as f64 + 0.5) * self.resolution_m - self.ox;
-            let along = self.cos * dx + self.sin * dy;
-            let across = (-self.sin * dx + self.cos * dy).abs();
-            let r_sq = dx * dx + dy * dy;
-            let inside = (along > 0.0) & (across <= along * self.tan_half) & (r_sq <= self.reach_sq);
-            let delta = if r_sq >= self.arc_start_sq {
-                self.occupied
-            } else if across <= along * self.tan_free {
-                self.free
-            } else {
-                0.0
-            };
-            *out = if inside { delta } else { 0.0 };
-            any |= *out != 0.0;
+    fn offsets(&self, ix: i32, dy: f64) -> (f64, f64, f64) {
+        let dx = (ix as f64 + 0.5) * self.resolution_m - self.ox;
+        let along = self.cos * dx + self.sin * dy;
+        let across = (-self.sin * dx + self.cos * dy).abs();
+        (along, across, dx * dx + dy * dy)
+    }
+
+    /// Whether the centre lies in the cone's wedge (ignoring its radius).
+    #[inline]
+    fn in_wedge(&self, ix: i32, dy: f64) -> bool {
+        let (along, across, _) = self.offsets(ix, dy);
+        along > 0.0 && across <= along * self.tan_half
+    }
+
+    /// Whether the centre lies within the cone's reach.
+    #[inline]
+    fn in_reach(&self, ix: i32, dy: f64) -> bool {
+        self.offsets(ix, dy).2 <= self.reach_sq
+    }
+
+    /// Whether the centre lies short of the arc.
+    #[inline]
+    fn short_of_arc(&self, ix: i32, dy: f64) -> bool {
+        self.offsets(ix, dy).2 < self.arc_start_sq
+    }
+
+    /// Whether the centre lies in the free part of the cone's wedge.
+    #[inline]
+    fn in_free_wedge(&self, ix: i32, dy: f64) -> bool {
+        let (along, across, _) = self.offsets(ix, dy);
+        across <= along * self.tan_free
+    }
+
+    /// The increment of cell `ix` in the row `dy` above the apex (0 for untouched cells).
+    #[inline]
+    fn delta(&self, ix: i32, dy: f64) -> f32 {
+        let (along, across, r_sq) = self.offsets(ix, dy);
+        if !(along > 0.0 && across <= along * self.tan_half && r_sq <= self.reach_sq) {
+            0.0
+        } else if r_sq >= self.arc_start_sq {
+            self.occupied
+        } else if across <= along * self.tan_free {
+            self.free
+        } else {
+            0.0
         }
-        any
     }
 }
 
-/// The cells of one grid row whose centres may lie inside a cone (apex at the sensor, half opening
-/// `half`, radius `reach`): the row's chord through the disc, narrowed by the cone's two edges. It
-/// is conservative (one cell wider on each side than the exact chord), never exact: cells in the
-/// span still go through the per-cell test.
-struct ConeRowSpan {
-    /// The cone's two edges as half-planes `a * dx >= b * dy`, one `(a, b)` per edge.
-    edges: [(f64, f64); 2],
-    /// False for cones of 180 degrees or more, where only the disc bounds the row.
-    use_edges: bool,
-    reach_sq: f64,
+/// Cells `first..=last` of a row that gain `delta` (empty when `first > last`).
+#[derive(Debug, Clone, Copy)]
+struct CellRun {
+    first: i32,
+    last: i32,
+    delta: f32,
+}
+
+impl CellRun {
+    const EMPTY: Self = Self { first: 0, last: -1, delta: 0.0 };
+}
+
+/// Cuts a row of a cone narrower than a half plane into at most three runs (occupied, free,
+/// occupied) without testing every cell: along a row the wedge, the reach disc, the disc short of
+/// the arc and the free wedge are each an interval, whose ends follow from the geometry (a chord, an
+/// edge crossing). Hand-written because this is the map update's hot path (three quarters of a
+/// filter step), and a per-cell test was most of it.
+///
+/// The runs equal the per-cell test's ([`ConeCellTest::delta`]) exactly: an end that falls within
+/// `1e-3` cells of a cell centre is decided by the per-cell test itself, and every other centre is
+/// so far from the boundary (`1e-3` cells, against rounding errors below `1e-9` cells) that both
+/// agree; rows where an edge runs nearly along the row are left to the per-cell test. A property
+/// test compares the grids bit for bit.
+struct ConeRows<'a> {
+    test: &'a ConeCellTest,
+    /// The wedge's edges as half-planes `a * dx >= b * dy`, one `(a, b)` per edge.
+    wedge: [(f64, f64); 2],
+    /// The free part's edges, when it is narrower than the wedge.
+    free_wedge: Option<[(f64, f64); 2]>,
+    ix_range: (i32, i32),
     inv_resolution: f64,
 }
 
-impl ConeRowSpan {
-    fn new(yaw_rad: f64, half_rad: f64, reach_m: f64, resolution_m: f64) -> Self {
-        // A point d lies between the edges when it is right of the left edge e1 (cross(e1, d) <= 0,
-        // i.e. e1y * dx >= e1x * dy) and left of the right edge e2 (cross(e2, d) >= 0, i.e.
-        // -e2y * dx >= -e2x * dy). Stored as (a, b) for a * dx >= b * dy.
-        let (s1, c1) = (yaw_rad + half_rad).sin_cos();
-        let (s2, c2) = (yaw_rad - half_rad).sin_cos();
+impl<'a> ConeRows<'a> {
+    /// Cones at least this wide (half opening) are not cut into runs: two half-planes describe the
+    /// wedge only when it is narrower than a half plane.
+    const MAX_HALF_OPENING_RAD: f64 = 0.49 * std::f64::consts::PI;
+    /// How close (in cells) a run's end may come to a cell centre before the per-cell test decides.
+    const TIE_CELLS: f64 = 1e-3;
+    /// Edges closer than this (as the sine of their angle to the row) to the row direction are left
+    /// to the per-cell test.
+    const MIN_EDGE_SINE: f64 = 1e-6;
+    /// Rows whose squared half chord is below minus this (in m^2) miss the disc for sure.
+    const CHORD_SLACK_M2: f64 = 1e-9;
+
+    /// `ix_range` bounds the cells considered (the cone's bounding box).
+    fn new(
+        test: &'a ConeCellTest,
+        yaw_rad: f64,
+        half_rad: f64,
+        free_half_rad: Option<f64>,
+        ix_range: (i32, i32),
+    ) -> Self {
         Self {
-            edges: [(s1, c1), (-s2, -c2)],
-            // Two half-planes describe the cone only when it is narrower than a half plane.
-            use_edges: half_rad < 0.49 * std::f64::consts::PI,
-            reach_sq: reach_m * reach_m,
-            inv_resolution: 1.0 / resolution_m,
+            test,
+            wedge: Self::edges(yaw_rad, half_rad),
+            free_wedge: free_half_rad.map(|h| Self::edges(yaw_rad, h)),
+            ix_range,
+            inv_resolution: 1.0 / test.resolution_m,
         }
     }
 
-    /// The inclusive column range, within `[ix_min, ix_max]`, of the row whose centres are `dy`
-    /// above the apex at x = `ox`; `None` when the row misses the cone.
-    fn cells(&self, ox: f64, dy: f64, ix_min: i32, ix_max: i32) -> Option<(i32, i32)> {
-        // A margin of one cell in metres, squared, keeps rows the disc only grazes.
-        let margin = 1.0 / self.inv_resolution;
-        let half_chord_sq = self.reach_sq - dy * dy + 2.0 * margin * self.reach_sq.sqrt();
-        if half_chord_sq < 0.0 {
-            return None;
+    /// The half-planes of the wedge of half opening `half_rad` around `yaw_rad`: a point `d` lies
+    /// inside when it is right of the left edge `e1` (`e1y * dx >= e1x * dy`) and left of the right
+    /// edge `e2` (`-e2y * dx >= -e2x * dy`).
+    fn edges(yaw_rad: f64, half_rad: f64) -> [(f64, f64); 2] {
+        let (s1, c1) = (yaw_rad + half_rad).sin_cos();
+        let (s2, c2) = (yaw_rad - half_rad).sin_cos();
+        [(s1, c1), (-s2, -c2)]
+    }
+
+    /// The runs of the row whose centres lie `dy` above the apex; `None` when the row must go cell
+    /// by cell (an edge nearly along the row).
+    fn runs(&self, dy: f64) -> Option<[CellRun; 3]> {
+        let t = self.test;
+        let (w0, w1) = self.wedge_cells(&self.wedge, dy, |ix| t.in_wedge(ix, dy))?;
+        let (r0, r1) = self.chord_cells(t.reach_sq, dy, |ix| t.in_reach(ix, dy));
+        let (i0, i1) = (w0.max(r0).max(self.ix_range.0), w1.min(r1).min(self.ix_range.1));
+        let mut runs = [CellRun::EMPTY; 3];
+        if i0 > i1 {
+            return Some(runs);
         }
-        let half_chord = half_chord_sq.sqrt();
-        let (mut lo, mut hi) = (-half_chord, half_chord);
-        if self.use_edges {
-            for &(a, b) in &self.edges {
-                // a * dx >= b * dy: a lower bound on dx when a > 0, an upper bound when a < 0; an
-                // edge nearly parallel to the row gives no usable bound (the disc's chord does).
-                if a > 1e-9 {
-                    lo = lo.max(b * dy / a);
-                } else if a < -1e-9 {
-                    hi = hi.min(b * dy / a);
-                }
+        let (k0, k1) = self.chord_cells(t.arc_start_sq, dy, |ix| t.short_of_arc(ix, dy));
+        if k0 > k1 {
+            runs[0] = CellRun { first: i0, last: i1, delta: t.occupied };
+            return Some(runs);
+        }
+        let (f0, f1) = match &self.free_wedge {
+            Some(edges) => self.wedge_cells(edges, dy, |ix| t.in_free_wedge(ix, dy))?,
+            None => (i0, i1),
+        };
+        runs[0] = CellRun { first: i0, last: i1.min(k0 - 1), delta: t.occupied };
+        runs[1] = CellRun { first: i0.max(k0).max(f0), last: i1.min(k1).min(f1), delta: t.free };
+        runs[2] = CellRun { first: i0.max(k1 + 1), last: i1, delta: t.occupied };
+        Some(runs)
+    }
+
+    /// The cells between a wedge's two edges; `None` when an edge runs nearly along the row.
+    fn wedge_cells(&self, edges: &[(f64, f64); 2], dy: f64, inside: impl Fn(i32) -> bool) -> Option<(i32, i32)> {
+        let (mut lo, mut hi) = (self.ix_range.0, self.ix_range.1);
+        for &(a, b) in edges {
+            // a * dx >= b * dy: a lower bound on dx when a > 0, an upper bound when a < 0.
+            if a >= Self::MIN_EDGE_SINE {
+                lo = lo.max(self.first_at_or_above(b * dy / a, &inside));
+            } else if a <= -Self::MIN_EDGE_SINE {
+                hi = hi.min(self.last_at_or_below(b * dy / a, &inside));
+            } else {
+                return None;
             }
         }
-        if lo > hi + 2.0 * margin {
-            return None;
-        }
-        // Centre (ix + 0.5) * res - ox within [lo, hi], widened by a cell on each side.
-        let ix_lo = ((ox + lo) * self.inv_resolution - 1.5).floor().max(ix_min as f64);
-        let ix_hi = ((ox + hi) * self.inv_resolution + 0.5).ceil().min(ix_max as f64);
-        (ix_lo <= ix_hi).then_some((ix_lo as i32, ix_hi as i32))
+        Some((lo, hi))
     }
+
+    /// The cells of the row inside the disc of squared radius `radius_sq` around the apex (empty
+    /// when the row misses it, all for an infinite radius).
+    fn chord_cells(&self, radius_sq: f64, dy: f64, inside: impl Fn(i32) -> bool) -> (i32, i32) {
+        let half_chord_sq = radius_sq - dy * dy;
+        if half_chord_sq < -Self::CHORD_SLACK_M2 {
+            return (1, 0);
+        }
+        let half_chord = half_chord_sq.max(0.0).sqrt();
+        (self.first_at_or_above(-half_chord, &inside), self.last_at_or_below(half_chord, &inside))
+    }
+
+    /// The position (in cells: cell `ix`'s centre is at `ix`) of the point `dx` right of the apex,
+    /// clamped to just outside the considered cells.
+    #[inline]
+    fn position(&self, dx: f64) -> f64 {
+        let (lo, hi) = (self.ix_range.0 as f64 - 1.5, self.ix_range.1 as f64 + 1.5);
+        ((self.test.ox + dx) * self.inv_resolution - 0.5).clamp(lo, hi)
+    }
+
+    /// The first cell whose centre lies at or right of `dx`; a centre on it is decided by `inside`.
+    #[inline]
+    fn first_at_or_above(&self, dx: f64, inside: impl Fn(i32) -> bool) -> i32 {
+        let u = self.position(dx);
+        let nearest = round_to_integer(u);
+        let n = nearest as i32;
+        if (u - nearest).abs() <= Self::TIE_CELLS {
+            if inside(n) { n } else { n + 1 }
+        } else {
+            n + i32::from(nearest < u)
+        }
+    }
+
+    /// The last cell whose centre lies at or left of `dx`; a centre on it is decided by `inside`.
+    #[inline]
+    fn last_at_or_below(&self, dx: f64, inside: impl Fn(i32) -> bool) -> i32 {
+        let u = self.position(dx);
+        let nearest = round_to_integer(u);
+        let n = nearest as i32;
+        if (u - nearest).abs() <= Self::TIE_CELLS {
+            if inside(n) { n } else { n - 1 }
+        } else {
+            n - i32::from(nearest > u)
+        }
+    }
+}
+
+/// The integer nearest to `u` (ties to even), for `|u| < 2^51`: adding and subtracting 1.5 * 2^52
+/// leaves no fraction bits. Written out because `f64::round` and `floor` are libm calls on the x86-64
+/// baseline these builds target (no SSE4.1), and this is the map update's inner loop.
+#[inline]
+fn round_to_integer(u: f64) -> f64 {
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    (u + SHIFT) - SHIFT
 }
 
 #[cfg(test)]
@@ -414,7 +557,7 @@ mod tests {
     proptest::proptest! {
         #![proptest_config(proptest::prelude::ProptestConfig::with_cases(400))]
         #[test]
-        fn row_spans_match_the_cell_by_cell_definition(
+        fn runs_match_the_cell_by_cell_definition(
             x in -3.0f64..3.0, y in -3.0f64..3.0, yaw in -7.0f64..7.0,
             range in 0.0f64..4.5, no_echo in proptest::bool::ANY,
             opening_deg in 5.0f64..200.0, fraction in 0.0f64..=1.0, depth in 0.0f64..0.3,
@@ -439,6 +582,47 @@ mod tests {
                 model.integrate(&mut fast, &pose, &mount, reading, &pool);
                 reference_integrate(&model, &mut slow, &pose, &mount, reading, &pool);
             }
+            let g = CellGeometry::new(resolution);
+            let (lo, hi) = (g.cell_of(x - 5.0, y - 5.0), g.cell_of(x + 5.0, y + 5.0));
+            for iy in lo.iy..=hi.iy {
+                for ix in lo.ix..=hi.ix {
+                    let cell = Cell::new(ix, iy);
+                    proptest::prop_assert_eq!(fast.log_odds(cell).to_bits(), slow.log_odds(cell).to_bits(), "cell {:?}", cell);
+                }
+            }
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(400))]
+        /// Poses that put the run ends exactly on cell centres: the sensor on a cell centre or
+        /// corner, yaws along the grid, its diagonals, or with an edge along the rows, and ranges of
+        /// whole half cells, so that ties and the rows left to the per-cell test are exercised.
+        #[test]
+        fn runs_match_the_definition_on_grid_aligned_poses(
+            kx in -8i32..8, ky in -8i32..8, quarter in -8i32..8,
+            edge_along_row in proptest::sample::select(vec![-1.0, 0.0, 1.0]),
+            opening_deg in proptest::sample::select(vec![5.0, 15.0, 30.0, 90.0, 170.0]),
+            half_cells in 0i32..60, no_echo in proptest::bool::ANY,
+            fraction in proptest::sample::select(vec![0.0, 0.5, 1.0]),
+            resolution in proptest::sample::select(vec![0.025, 0.05, 0.1]),
+        ) {
+            let half = 0.5 * f64::to_radians(opening_deg);
+            let yaw = quarter as f64 * std::f64::consts::FRAC_PI_4 + edge_along_row * half;
+            let model = InverseSonarModel::new(&InverseSonarConfig {
+                free_cone_fraction: fraction,
+                ..InverseSonarConfig::default()
+            });
+            let mount = SonarMount { opening_rad: opening_deg.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
+            let range = half_cells as f64 * 0.5 * resolution;
+            let reading = if no_echo { SonarReading::NoEcho } else { SonarReading::Echo { range_m: range } };
+            let config = GridConfig { resolution_m: resolution, ..GridConfig::default() };
+            let pool = TilePool::new(64);
+            let (x, y) = (kx as f64 * 0.5 * resolution, ky as f64 * 0.5 * resolution);
+            let pose = Pose2::new(x, y, yaw);
+            let (mut fast, mut slow) = (OccupancyGrid::new(&config), OccupancyGrid::new(&config));
+            model.integrate(&mut fast, &pose, &mount, reading, &pool);
+            reference_integrate(&model, &mut slow, &pose, &mount, reading, &pool);
             let g = CellGeometry::new(resolution);
             let (lo, hi) = (g.cell_of(x - 5.0, y - 5.0), g.cell_of(x + 5.0, y + 5.0));
             for iy in lo.iy..=hi.iy {

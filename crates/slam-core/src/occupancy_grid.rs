@@ -79,6 +79,32 @@ pub struct OccupancyGrid {
     tiles: Vec<Option<Arc<Tile>>>,
 }
 
+/// Writes to one tile of a grid, already made the grid's own (see
+/// [`OccupancyGrid::tile_writer`]).
+pub struct TileWriter<'a> {
+    log_odds: &'a mut [f32; TILE_CELLS],
+    min_log_odds: f32,
+    max_log_odds: f32,
+}
+
+impl TileWriter<'_> {
+    /// Adds `delta` to the cells `first_col..=last_col` of row `row` (local coordinates in the tile,
+    /// `0..TILE_SIDE`), clamped like [`OccupancyGrid::add_log_odds`]; the part of the run outside the
+    /// tile is ignored.
+    #[inline]
+    pub fn add_run(&mut self, row: usize, first_col: usize, last_col: usize, delta: f32) {
+        let side = TILE_SIDE as usize;
+        let last_col = last_col.min(side - 1);
+        if row >= side || first_col > last_col {
+            return;
+        }
+        let (lo, hi) = (self.min_log_odds, self.max_log_odds);
+        for v in &mut self.log_odds[row * side + first_col..=row * side + last_col] {
+            *v = (*v + delta).clamp(lo, hi);
+        }
+    }
+}
+
 /// Tiles added on each side when the grid grows, so that growth is rare.
 const GROWTH_MARGIN_TILES: i32 = 4;
 
@@ -216,35 +242,17 @@ impl OccupancyGrid {
         true
     }
 
-    /// Adds `deltas[(ly - first_row) * TILE_SIDE + lx]` to the cells `(lx, ly)` of rows
-    /// `first_row ..` of tile `(tile_x, tile_y)` (tile coordinates: cell `ix >> TILE_SHIFT`;
-    /// `deltas` holds whole rows), clamped like [`add_log_odds`](Self::add_log_odds); zero entries
-    /// leave their cells as they are. The tile must lie inside a reserved rectangle and the rows
-    /// inside the tile (else nothing is written and `false` is returned). The tile is looked up and
-    /// made unique once for all its cells: that check is an atomic operation on memory shared
-    /// between threads, too dear to pay per cell in the map update.
+    /// Write access to the cells of tile `(tile_x, tile_y)` (tile coordinates: cell
+    /// `ix >> TILE_SHIFT`), made this grid's own first: a fresh unknown tile where none was written,
+    /// a copy where it is shared. `None` when the tile lies outside the reserved rectangle. The tile
+    /// is looked up and made unique once for all the writes that follow: that check is an atomic
+    /// operation on memory shared between threads, too dear to pay per cell in the map update.
     #[inline]
-    pub fn add_log_odds_tile_rows(
-        &mut self,
-        tile_x: i32,
-        tile_y: i32,
-        first_row: usize,
-        deltas: &[f32],
-        pool: &TilePool,
-    ) -> bool {
-        let start = first_row * TILE_SIDE as usize;
-        if !deltas.len().is_multiple_of(TILE_SIDE as usize) || start + deltas.len() > TILE_CELLS {
-            return false;
-        }
-        let Some((slot, _)) = self.slot_of(Cell::new(tile_x << TILE_SHIFT, tile_y << TILE_SHIFT)) else {
-            return false;
-        };
+    pub fn tile_writer(&mut self, tile_x: i32, tile_y: i32, pool: &TilePool) -> Option<TileWriter<'_>> {
+        let (slot, _) = self.slot_of(Cell::new(tile_x << TILE_SHIFT, tile_y << TILE_SHIFT))?;
+        let (min_log_odds, max_log_odds) = (self.min_log_odds, self.max_log_odds);
         let tile = Self::unique_tile(&mut self.tiles[slot], pool);
-        let (lo, hi) = (self.min_log_odds, self.max_log_odds);
-        for (v, &delta) in tile.log_odds[start..start + deltas.len()].iter_mut().zip(deltas) {
-            *v = (*v + delta).clamp(lo, hi);
-        }
-        true
+        Some(TileWriter { log_odds: &mut tile.log_odds, min_log_odds, max_log_odds })
     }
 
     /// Sets a cell's log-odds directly (clamped), growing the grid if needed. For building maps by
@@ -409,7 +417,7 @@ mod tests {
     }
 
     #[test]
-    fn tile_update_equals_cell_updates() {
+    fn tile_runs_equal_cell_updates() {
         let pool = TilePool::new(8);
         let mut a = grid();
         let mut b = grid();
@@ -419,49 +427,61 @@ mod tests {
             g.set_log_odds(Cell::new(-12, -15), 3.0, &pool);
         }
         // Tile (-1, -1) holds cells -16..=-1 on both axes; local (lx, ly) = (ix + 16, iy + 16).
-        let mut deltas = [0.0; TILE_CELLS];
-        for (ix, iy, d) in [(-14, -15, 0.5), (-13, -15, -0.25), (-12, -15, 1.0), (-1, -1, -0.4), (-16, -16, 0.9)] {
-            deltas[((iy + 16) * TILE_SIDE + ix + 16) as usize] = d;
-            b.add_log_odds(Cell::new(ix, iy), d, &pool);
+        let runs = [(1, 2, 2, 0.5), (1, 3, 4, -0.25), (15, 15, 15, -0.4), (0, 0, 15, 0.9)];
+        let mut w = a.tile_writer(-1, -1, &pool).expect("reserved");
+        for (row, first, last, delta) in runs {
+            w.add_run(row, first, last, delta);
+            for lx in first..=last {
+                b.add_log_odds(Cell::new(lx as i32 - 16, row as i32 - 16), delta, &pool);
+            }
         }
-        assert!(a.add_log_odds_tile_rows(-1, -1, 0, &deltas, &pool));
         for iy in -20..4 {
             for ix in -20..4 {
                 let c = Cell::new(ix, iy);
                 assert_eq!(a.log_odds(c), b.log_odds(c), "cell {c:?}");
             }
         }
+        // By hand: (-13, -15) is local (3, 1): 3.0 - 0.25; (-12, -15) is (4, 1): 3.0 - 0.25 too;
+        // (-14, -15) is (2, 1): 0.5; row 0 gained 0.9 across; (-1, -1) is (15, 15): -0.4; (-15, -15)
+        // is (1, 1): untouched.
         assert_eq!(a.log_odds(Cell::new(-13, -15)), 2.75);
-        assert_eq!(a.log_odds(Cell::new(-12, -15)), 3.5, "clamped");
+        assert_eq!(a.log_odds(Cell::new(-12, -15)), 2.75);
+        assert_eq!(a.log_odds(Cell::new(-14, -15)), 0.5);
+        assert_eq!(a.log_odds(Cell::new(-15, -15)), 0.0);
+        assert_eq!(a.log_odds(Cell::new(-7, -16)), 0.9);
         assert_eq!(a.log_odds(Cell::new(-1, -1)), -0.4);
-        // Rows 1..=2 only: row 0's entries are not applied.
-        let mut c = grid();
-        c.reserve_cells(Cell::new(0, 0), Cell::new(15, 15));
-        let rows = [0.5; 2 * TILE_SIDE as usize];
-        assert!(c.add_log_odds_tile_rows(0, 0, 1, &rows, &pool));
-        assert_eq!(
-            (c.log_odds(Cell::new(3, 0)), c.log_odds(Cell::new(3, 1)), c.log_odds(Cell::new(3, 2))),
-            (0.0, 0.5, 0.5)
-        );
-        assert_eq!(c.log_odds(Cell::new(3, 3)), 0.0);
-        // Outside the reserved rectangle, past the tile's last row, or not whole rows: refused.
-        assert!(!a.add_log_odds_tile_rows(400, 0, 0, &deltas, &pool));
-        assert!(!c.add_log_odds_tile_rows(0, 0, 15, &rows, &pool));
-        assert!(!c.add_log_odds_tile_rows(0, 0, 0, &rows[..5], &pool));
         assert_eq!(a.tile_count(), b.tile_count());
+        // Clamped at the top (3.0 + 0.9 -> 3.5); a run past the tile's side is cut, a run of a row
+        // past it or reversed is ignored.
+        let mut c = grid();
+        c.set_log_odds(Cell::new(2, 0), 3.0, &pool);
+        let mut w = c.tile_writer(0, 0, &pool).expect("reserved");
+        w.add_run(0, 1, 3, 0.9);
+        w.add_run(1, 14, 40, 0.5);
+        w.add_run(16, 0, 3, 0.5);
+        w.add_run(2, 5, 4, 0.5);
+        w.add_run(3, 20, 30, 0.5);
+        assert_eq!(
+            (c.log_odds(Cell::new(0, 0)), c.log_odds(Cell::new(1, 0)), c.log_odds(Cell::new(2, 0))),
+            (0.0, 0.9, 3.5)
+        );
+        assert_eq!(c.log_odds(Cell::new(4, 0)), 0.0);
+        assert_eq!((c.log_odds(Cell::new(13, 1)), c.log_odds(Cell::new(15, 1))), (0.0, 0.5));
+        assert_eq!(c.log_odds(Cell::new(16, 1)), 0.0, "the next tile is not written");
+        let others = (0..16).flat_map(|ix| [2, 3].map(|iy| c.log_odds(Cell::new(ix, iy))));
+        assert!(others.into_iter().all(|v| v == 0.0));
+        // Outside the reserved rectangle: no writer.
+        assert!(a.tile_writer(400, 0, &pool).is_none());
     }
 
     #[test]
-    fn tile_update_copies_a_shared_tile_and_leaves_the_original() {
+    fn a_tile_writer_copies_a_shared_tile_and_leaves_the_original() {
         let pool = TilePool::new(8);
         let mut a = grid();
         a.set_log_odds(Cell::new(1, 1), 1.0, &pool);
         let mut b = grid();
         b.assign_from(&a, &pool);
-        let mut deltas = [0.0; TILE_CELLS];
-        deltas[(TILE_SIDE + 1) as usize] = 0.5;
-        deltas[TILE_SIDE as usize] = 0.5;
-        assert!(b.add_log_odds_tile_rows(0, 0, 0, &deltas, &pool));
+        b.tile_writer(0, 0, &pool).expect("reserved").add_run(1, 0, 1, 0.5);
         assert_eq!(a.log_odds(Cell::new(1, 1)), 1.0);
         assert_eq!(a.log_odds(Cell::new(0, 1)), 0.0);
         assert_eq!(b.log_odds(Cell::new(1, 1)), 1.5);
