@@ -19,6 +19,8 @@ const SHORTCUTS: &[(&str, &str, &str)] = &[
     ("radius", "likelihood_field.search_radius_m", "nearest-obstacle search radius in metres"),
     ("resolution", "grid.resolution_m", "map cell size in metres"),
     ("free_fraction", "inverse_sonar.free_cone_fraction", "share of the cone that is cleared"),
+    ("map_travel_m", "map_update.min_travel_m", "travel between map updates in metres (0: every step)"),
+    ("map_turn_rad", "map_update.min_rotation_rad", "rotation that updates the maps on its own (0: every step)"),
 ];
 
 /// A parsed filter spec: its display name and full configuration.
@@ -126,6 +128,8 @@ mod tests {
         let s = parse_filter_spec("likelihood-field:500,imu=off", &base).unwrap();
         assert!(!s.config.imu.enabled);
         assert_eq!(s.name, "likelihood-field:500,imu=off");
+        let s = parse_filter_spec("lf:100,map_travel_m=0.1,map_turn_rad=0.25", &base).unwrap();
+        assert_eq!((s.config.map_update.min_travel_m, s.config.map_update.min_rotation_rad), (0.1, 0.25));
     }
 
     #[test]

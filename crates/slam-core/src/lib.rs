@@ -42,7 +42,7 @@ pub mod tile;
 pub use cell::{Cell, CellGeometry};
 pub use motion::MotionCommand;
 pub use occupancy_grid::{CellState, GridConfig, OccupancyGrid};
-pub use particle_filter::{ConfigError, FilterConfig, Particle, ParticleFilter, StepSummary};
+pub use particle_filter::{ConfigError, FilterConfig, MapUpdateConfig, Particle, ParticleFilter, StepSummary};
 pub use pose::Pose2;
 pub use sensor_model::SensorModelKind;
 pub use sensors::{CrawlerGeometry, ImuReading, SonarMount, SonarReading};

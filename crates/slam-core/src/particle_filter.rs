@@ -39,6 +39,28 @@ pub struct FilterConfig {
     pub imu: ImuFusionConfig,
     /// Resampling.
     pub resampling: ResamplingConfig,
+    /// How often the maps take in the readings.
+    pub map_update: MapUpdateConfig,
+}
+
+/// When the particles' maps take in a step's readings. The readings of every step weight the
+/// particles; the maps integrate them once the robot has moved `min_travel_m` or turned
+/// `min_rotation_rad` (by the commanded motion) since the last map update, as GMapping's
+/// `linearUpdate` and `angularUpdate` gate its scans. The map update is most of a step's cost
+/// (docs/performance.md); the defaults (0, 0) update the maps at every step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MapUpdateConfig {
+    /// Distance in metres the robot must travel between map updates (default 0: every step).
+    pub min_travel_m: f64,
+    /// Rotation in radians that triggers a map update on its own (default 0: every step).
+    pub min_rotation_rad: f64,
+}
+
+impl Default for MapUpdateConfig {
+    fn default() -> Self {
+        Self { min_travel_m: 0.0, min_rotation_rad: 0.0 }
+    }
 }
 
 impl Default for FilterConfig {
@@ -53,6 +75,7 @@ impl Default for FilterConfig {
             motion: MotionNoiseConfig::default(),
             imu: ImuFusionConfig::default(),
             resampling: ResamplingConfig::default(),
+            map_update: MapUpdateConfig::default(),
         }
     }
 }
@@ -148,6 +171,9 @@ impl FilterConfig {
             check(nonneg(v), n, v, "must be non-negative")?;
         }
         check(nonneg(self.imu.yaw_sigma_rad), "imu.yaw_sigma_rad", self.imu.yaw_sigma_rad, "must be non-negative")?;
+        let u = &self.map_update;
+        check(nonneg(u.min_travel_m), "map_update.min_travel_m", u.min_travel_m, "must be non-negative")?;
+        check(nonneg(u.min_rotation_rad), "map_update.min_rotation_rad", u.min_rotation_rad, "must be non-negative")?;
         let r = self.resampling.neff_threshold_fraction;
         check((0.0..=1.0).contains(&r), "resampling.neff_threshold_fraction", r, "must be in [0, 1]")?;
         Ok(())
@@ -174,6 +200,8 @@ pub struct StepSummary {
     pub n_eff: f64,
     /// Whether the step resampled.
     pub resampled: bool,
+    /// Whether the maps took in this step's readings (see [`MapUpdateConfig`]).
+    pub map_updated: bool,
     /// Index of the particle with the highest weight (after resampling: a copy of it).
     pub best_index: usize,
 }
@@ -195,6 +223,8 @@ pub struct ParticleFilter {
     imu: ImuFusion,
     sensor_model: SensorModel,
     inverse_sonar: InverseSonarModel,
+    /// Commanded travel and rotation since the maps last took in readings.
+    since_map_update: (f64, f64),
     last: Option<StepSummary>,
 }
 
@@ -220,6 +250,7 @@ impl Clone for ParticleFilter {
             imu: self.imu.clone(),
             sensor_model: self.sensor_model.clone(),
             inverse_sonar: self.inverse_sonar.clone(),
+            since_map_update: self.since_map_update,
             last: self.last,
         }
     }
@@ -257,12 +288,14 @@ impl ParticleFilter {
             geometry,
             seed,
             step: 0,
+            since_map_update: (0.0, 0.0),
             last: None,
         })
     }
 
     /// One filter step (report 2.5): predict with the motion model (rotation from the IMU when fused),
-    /// weight with the sensor model, resample when N_eff is low, then update every particle's map.
+    /// weight with the sensor model, resample when N_eff is low, then update every particle's map
+    /// (at every step by default; see [`MapUpdateConfig`]).
     pub fn step(&mut self, motion: &MotionCommand, imu: &[ImuReading], sonar: &[SonarReading]) -> StepSummary {
         self.step += 1;
         let rotation = self.imu.rotation(imu);
@@ -271,8 +304,11 @@ impl ParticleFilter {
         let (estimate, n_eff, best) = self.summarize();
         let resampled = self.resample_if_needed(n_eff);
         let best_index = if resampled { self.indices.iter().position(|&i| i == best).unwrap_or(0) } else { best };
-        self.update_maps(sonar);
-        let summary = StepSummary { estimate, n_eff, resampled, best_index };
+        let map_updated = self.map_update_due(motion);
+        if map_updated {
+            self.update_maps(sonar);
+        }
+        let summary = StepSummary { estimate, n_eff, resampled, best_index, map_updated };
         self.last = Some(summary);
         summary
     }
@@ -282,6 +318,20 @@ impl ParticleFilter {
     pub fn integrate_first_scan(&mut self, imu: &[ImuReading], sonar: &[SonarReading]) {
         self.imu.observe_reference(imu);
         self.update_maps(sonar);
+    }
+
+    /// Adds the step's commanded motion to the travel since the last map update, and tells (and
+    /// restarts the count) when the maps are to take in this step's readings.
+    fn map_update_due(&mut self, motion: &MotionCommand) -> bool {
+        let (travel_m, rotation_rad) = &mut self.since_map_update;
+        *travel_m += motion.translation_m();
+        *rotation_rad += motion.dyaw_rad.abs();
+        let limits = &self.config.map_update;
+        let due = *travel_m >= limits.min_travel_m || *rotation_rad >= limits.min_rotation_rad;
+        if due {
+            self.since_map_update = (0.0, 0.0);
+        }
+        due
     }
 
     fn predict(&mut self, motion: &MotionCommand, rotation: Option<(f64, f64)>) {

@@ -132,3 +132,54 @@ fn a_clone_continues_exactly_as_the_original() {
     }
     assert!(ahead.iter().any(|s| s.resampled), "the run resampled (maps were shared and rewritten)");
 }
+
+/// With `map_update.min_travel_m = 0.1` and `min_rotation_rad = 0.3`, 4 cm steps update the maps
+/// at every third step (0.04, 0.08 < 0.1, then 0.12), a 0.35 rad turn at once, a 0.2 rad turn
+/// not; the maps stay exactly as they were on the steps in between, and with the defaults every
+/// step updates them.
+#[test]
+fn maps_take_in_readings_after_the_configured_travel_or_turn() {
+    let room = common::Room::new(2.0, 1.5);
+    let geometry = CrawlerGeometry::default();
+    let start = Pose2::new(-0.5, -0.5, 0.0);
+    let mut config = FilterConfig { particles: 8, ..FilterConfig::default() };
+    config.map_update.min_travel_m = 0.1;
+    config.map_update.min_rotation_rad = 0.3;
+    let mut gated = ParticleFilter::new(config, geometry.clone(), start, 3).unwrap();
+    let mut every_step =
+        ParticleFilter::new(FilterConfig { particles: 8, ..FilterConfig::default() }, geometry.clone(), start, 3)
+            .unwrap();
+    let mut sonar = Vec::new();
+    let mut truth = start;
+    common::read(&room, &truth, &geometry, &mut sonar);
+    gated.integrate_first_scan(&[], &sonar);
+    every_step.integrate_first_scan(&[], &sonar);
+    let forward = MotionCommand::new(0.04, 0.0, 0.0);
+    let commands =
+        [forward, forward, forward, forward, MotionCommand::new(0.0, 0.0, 0.35), MotionCommand::new(0.0, 0.0, 0.2)];
+    let mut updated = Vec::new();
+    for cmd in &commands {
+        truth = cmd.apply(&truth);
+        common::read(&room, &truth, &geometry, &mut sonar);
+        let before: Vec<_> = gated.particles().iter().map(|p| p.map.clone()).collect();
+        let s = gated.step(cmd, &[] as &[ImuReading], &sonar);
+        updated.push(s.map_updated);
+        if !s.map_updated {
+            // Resampling may reorder the particles; every map after the step is one of the maps before.
+            for p in gated.particles() {
+                assert!(before.iter().any(|m| same_map(m, &p.map)), "a map changed on a step without map update");
+            }
+        }
+        assert!(every_step.step(cmd, &[] as &[ImuReading], &sonar).map_updated);
+    }
+    // Travel 0.04, 0.08, 0.12 (update, restart), 0.04; turn 0.35 (update); turn 0.2 (no update).
+    assert_eq!(updated, [false, false, true, false, true, false]);
+}
+
+#[test]
+fn a_negative_map_update_distance_is_refused() {
+    let mut config = FilterConfig::default();
+    config.map_update.min_travel_m = -0.1;
+    let err = ParticleFilter::new(config, CrawlerGeometry::default(), Pose2::new(0.0, 0.0, 0.0), 1).err();
+    assert!(err.expect("refused").to_string().contains("map_update.min_travel_m"));
+}
