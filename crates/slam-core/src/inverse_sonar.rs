@@ -22,7 +22,7 @@ use crate::cell::Cell;
 use crate::occupancy_grid::OccupancyGrid;
 use crate::pose::Pose2;
 use crate::sensors::{SonarMount, SonarReading};
-use crate::tile::{TILE_SHIFT, TILE_SIDE, TilePool};
+use crate::tile::{TILE_SHIFT, TILE_SIDE, TilePool, log_odds_to_steps, steps_to_log_odds};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the inverse sonar model.
@@ -53,11 +53,11 @@ impl Default for InverseSonarConfig {
     }
 }
 
-/// The inverse sonar model with its increments ready in `f32`.
+/// The inverse sonar model with its increments ready in the grid's fixed-point steps.
 #[derive(Debug, Clone)]
 pub struct InverseSonarModel {
-    occupied: f32,
-    free: f32,
+    occupied: i16,
+    free: i16,
     half_depth_m: f64,
     free_cone_fraction: f64,
     no_echo_clear_m: f64,
@@ -67,8 +67,8 @@ impl InverseSonarModel {
     /// Builds the model from its configuration.
     pub fn new(config: &InverseSonarConfig) -> Self {
         Self {
-            occupied: config.occupied_log_odds as f32,
-            free: config.free_log_odds as f32,
+            occupied: log_odds_to_steps(config.occupied_log_odds as f32),
+            free: log_odds_to_steps(config.free_log_odds as f32),
             half_depth_m: 0.5 * config.obstacle_depth_m,
             free_cone_fraction: config.free_cone_fraction.clamp(0.0, 1.0),
             no_echo_clear_m: config.no_echo_clear_m,
@@ -164,8 +164,8 @@ impl InverseSonarModel {
                     None => {
                         for ix in min.ix..=max.ix {
                             let delta = test.delta(ix, dy);
-                            if delta != 0.0 {
-                                grid.add_log_odds(Cell::new(ix, iy), delta, pool);
+                            if delta != 0 {
+                                grid.add_log_odds(Cell::new(ix, iy), steps_to_log_odds(delta), pool);
                             }
                         }
                     }
@@ -213,8 +213,8 @@ struct ConeCellTest {
     /// `(z - depth/2)^2` where the arc starts; infinite without an echo (no arc), negative when the
     /// arc reaches back to the sensor.
     arc_start_sq: f64,
-    occupied: f32,
-    free: f32,
+    occupied: i16,
+    free: i16,
 }
 
 impl ConeCellTest {
@@ -254,32 +254,33 @@ impl ConeCellTest {
         across <= along * self.tan_free
     }
 
-    /// The increment of cell `ix` in the row `dy` above the apex (0 for untouched cells).
+    /// The increment of cell `ix` in the row `dy` above the apex, in fixed-point steps (0 for
+    /// untouched cells).
     #[inline]
-    fn delta(&self, ix: i32, dy: f64) -> f32 {
+    fn delta(&self, ix: i32, dy: f64) -> i16 {
         let (along, across, r_sq) = self.offsets(ix, dy);
         if !(along > 0.0 && across <= along * self.tan_half && r_sq <= self.reach_sq) {
-            0.0
+            0
         } else if r_sq >= self.arc_start_sq {
             self.occupied
         } else if across <= along * self.tan_free {
             self.free
         } else {
-            0.0
+            0
         }
     }
 }
 
-/// Cells `first..=last` of a row that gain `delta` (empty when `first > last`).
+/// Cells `first..=last` of a row that gain `delta` fixed-point steps (empty when `first > last`).
 #[derive(Debug, Clone, Copy)]
 struct CellRun {
     first: i32,
     last: i32,
-    delta: f32,
+    delta: i16,
 }
 
 impl CellRun {
-    const EMPTY: Self = Self { first: 0, last: -1, delta: 0.0 };
+    const EMPTY: Self = Self { first: 0, last: -1, delta: 0 };
 }
 
 /// Cuts a row of a cone narrower than a half plane into at most three runs (occupied, free,
@@ -549,7 +550,7 @@ mod tests {
                     _ if across <= along * tan_free => model.free,
                     _ => continue,
                 };
-                grid.add_log_odds(cell, delta, pool);
+                grid.add_log_odds(cell, steps_to_log_odds(delta), pool);
             }
         }
     }

@@ -2,7 +2,7 @@
 //! copy-on-write between particles.
 
 use crate::cell::{Cell, CellGeometry};
-use crate::tile::{TILE_CELLS, TILE_SHIFT, TILE_SIDE, Tile, TilePool};
+use crate::tile::{TILE_CELLS, TILE_SHIFT, TILE_SIDE, Tile, TilePool, log_odds_to_steps, steps_to_log_odds};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -17,7 +17,8 @@ pub struct GridConfig {
     /// A cell whose occupancy probability is below this is free (default 0.35).
     pub free_probability: f64,
     /// Lower clamp of a cell's log-odds (default -2.0, p = 0.12): a free cell can become a wall again
-    /// after a couple of hits.
+    /// after a couple of hits. Cells hold log-odds in steps of 1/1024 in 16 bits, so the clamp range
+    /// must lie within +-31.
     pub min_log_odds: f64,
     /// Upper clamp of a cell's log-odds (default 3.5, p = 0.97).
     pub max_log_odds: f64,
@@ -56,7 +57,8 @@ pub enum CellState {
     Occupied,
 }
 
-/// An occupancy grid in log-odds form (report 2.4) stored in 16 x 16 tiles.
+/// An occupancy grid in log-odds form (report 2.4) stored in 16 x 16 tiles of 16-bit fixed-point
+/// cells (steps of 1/1024: values written are rounded to them).
 ///
 /// The tiles cover a rectangle of tile coordinates that grows on demand; cells outside it, or in a
 /// tile never written, read as unknown (log-odds 0). Cloning a grid (or [`assign_from`]) shares all
@@ -68,8 +70,9 @@ pub struct OccupancyGrid {
     geometry: CellGeometry,
     occupied_above: f32,
     free_below: f32,
-    min_log_odds: f32,
-    max_log_odds: f32,
+    /// The clamp range in fixed-point steps.
+    min_steps: i16,
+    max_steps: i16,
     /// Tile coordinates of `tiles[0]`.
     tile_x0: i32,
     tile_y0: i32,
@@ -82,25 +85,25 @@ pub struct OccupancyGrid {
 /// Writes to one tile of a grid, already made the grid's own (see
 /// [`OccupancyGrid::tile_writer`]).
 pub struct TileWriter<'a> {
-    log_odds: &'a mut [f32; TILE_CELLS],
-    min_log_odds: f32,
-    max_log_odds: f32,
+    log_odds_steps: &'a mut [i16; TILE_CELLS],
+    min_steps: i16,
+    max_steps: i16,
 }
 
 impl TileWriter<'_> {
-    /// Adds `delta` to the cells `first_col..=last_col` of row `row` (local coordinates in the tile,
-    /// `0..TILE_SIDE`), clamped like [`OccupancyGrid::add_log_odds`]; the part of the run outside the
-    /// tile is ignored.
+    /// Adds `delta_steps` (log-odds in fixed-point steps, see [`log_odds_to_steps`]) to the cells
+    /// `first_col..=last_col` of row `row` (local coordinates in the tile, `0..TILE_SIDE`), clamped
+    /// like [`OccupancyGrid::add_log_odds`]; the part of the run outside the tile is ignored.
     #[inline]
-    pub fn add_run(&mut self, row: usize, first_col: usize, last_col: usize, delta: f32) {
+    pub fn add_run(&mut self, row: usize, first_col: usize, last_col: usize, delta_steps: i16) {
         let side = TILE_SIDE as usize;
         let last_col = last_col.min(side - 1);
         if row >= side || first_col > last_col {
             return;
         }
-        let (lo, hi) = (self.min_log_odds, self.max_log_odds);
-        for v in &mut self.log_odds[row * side + first_col..=row * side + last_col] {
-            *v = (*v + delta).clamp(lo, hi);
+        let (lo, hi) = (self.min_steps, self.max_steps);
+        for v in &mut self.log_odds_steps[row * side + first_col..=row * side + last_col] {
+            *v = v.saturating_add(delta_steps).clamp(lo, hi);
         }
     }
 }
@@ -115,8 +118,8 @@ impl OccupancyGrid {
             geometry: CellGeometry::new(config.resolution_m),
             occupied_above: log_odds(config.occupied_probability) as f32,
             free_below: log_odds(config.free_probability) as f32,
-            min_log_odds: config.min_log_odds as f32,
-            max_log_odds: config.max_log_odds as f32,
+            min_steps: log_odds_to_steps(config.min_log_odds as f32).min(0),
+            max_steps: log_odds_to_steps(config.max_log_odds as f32).max(0),
             tile_x0: 0,
             tile_y0: 0,
             tiles_w: 0,
@@ -151,7 +154,7 @@ impl OccupancyGrid {
     pub fn log_odds(&self, cell: Cell) -> f32 {
         match self.slot_of(cell) {
             Some((slot, local)) => match &self.tiles[slot] {
-                Some(tile) => tile.log_odds[local],
+                Some(tile) => steps_to_log_odds(tile.log_odds_steps[local]),
                 None => 0.0,
             },
             None => 0.0,
@@ -237,8 +240,8 @@ impl OccupancyGrid {
             return false;
         };
         let tile = Self::unique_tile(&mut self.tiles[slot], pool);
-        let v = &mut tile.log_odds[local];
-        *v = (*v + delta).clamp(self.min_log_odds, self.max_log_odds);
+        let v = &mut tile.log_odds_steps[local];
+        *v = v.saturating_add(log_odds_to_steps(delta)).clamp(self.min_steps, self.max_steps);
         true
     }
 
@@ -250,17 +253,20 @@ impl OccupancyGrid {
     #[inline]
     pub fn tile_writer(&mut self, tile_x: i32, tile_y: i32, pool: &TilePool) -> Option<TileWriter<'_>> {
         let (slot, _) = self.slot_of(Cell::new(tile_x << TILE_SHIFT, tile_y << TILE_SHIFT))?;
-        let (min_log_odds, max_log_odds) = (self.min_log_odds, self.max_log_odds);
+        let (min_steps, max_steps) = (self.min_steps, self.max_steps);
         let tile = Self::unique_tile(&mut self.tiles[slot], pool);
-        Some(TileWriter { log_odds: &mut tile.log_odds, min_log_odds, max_log_odds })
+        Some(TileWriter { log_odds_steps: &mut tile.log_odds_steps, min_steps, max_steps })
     }
 
     /// Sets a cell's log-odds directly (clamped), growing the grid if needed. For building maps by
     /// hand in tests and for importing; the filter uses [`add_log_odds`](Self::add_log_odds).
     pub fn set_log_odds(&mut self, cell: Cell, value: f32, pool: &TilePool) {
         self.reserve_cells(cell, cell);
-        let current = self.log_odds(cell);
-        self.add_log_odds(cell, value - current, pool);
+        let (min_steps, max_steps) = (self.min_steps, self.max_steps);
+        if let Some((slot, local)) = self.slot_of(cell) {
+            let tile = Self::unique_tile(&mut self.tiles[slot], pool);
+            tile.log_odds_steps[local] = log_odds_to_steps(value).clamp(min_steps, max_steps);
+        }
     }
 
     /// Makes this grid a copy of `other` that shares all its tiles, handing this grid's own tiles to
@@ -270,8 +276,8 @@ impl OccupancyGrid {
         self.geometry = other.geometry;
         self.occupied_above = other.occupied_above;
         self.free_below = other.free_below;
-        self.min_log_odds = other.min_log_odds;
-        self.max_log_odds = other.max_log_odds;
+        self.min_steps = other.min_steps;
+        self.max_steps = other.max_steps;
         self.tile_x0 = other.tile_x0;
         self.tile_y0 = other.tile_y0;
         self.tiles_w = other.tiles_w;
@@ -330,6 +336,7 @@ impl OccupancyGrid {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tile::{log_odds_to_steps, steps_to_log_odds};
 
     fn grid() -> OccupancyGrid {
         OccupancyGrid::new(&GridConfig::default())
@@ -427,10 +434,10 @@ mod tests {
             g.set_log_odds(Cell::new(-12, -15), 3.0, &pool);
         }
         // Tile (-1, -1) holds cells -16..=-1 on both axes; local (lx, ly) = (ix + 16, iy + 16).
-        let runs = [(1, 2, 2, 0.5), (1, 3, 4, -0.25), (15, 15, 15, -0.4), (0, 0, 15, 0.9)];
+        let runs = [(1, 2, 2, 0.5), (1, 3, 4, -0.25), (15, 15, 15, -0.375), (0, 0, 15, 0.875)];
         let mut w = a.tile_writer(-1, -1, &pool).expect("reserved");
         for (row, first, last, delta) in runs {
-            w.add_run(row, first, last, delta);
+            w.add_run(row, first, last, log_odds_to_steps(delta));
             for lx in first..=last {
                 b.add_log_odds(Cell::new(lx as i32 - 16, row as i32 - 16), delta, &pool);
             }
@@ -442,28 +449,28 @@ mod tests {
             }
         }
         // By hand: (-13, -15) is local (3, 1): 3.0 - 0.25; (-12, -15) is (4, 1): 3.0 - 0.25 too;
-        // (-14, -15) is (2, 1): 0.5; row 0 gained 0.9 across; (-1, -1) is (15, 15): -0.4; (-15, -15)
+        // (-14, -15) is (2, 1): 0.5; row 0 gained 0.875 across; (-1, -1) is (15, 15): -0.375; (-15, -15)
         // is (1, 1): untouched.
         assert_eq!(a.log_odds(Cell::new(-13, -15)), 2.75);
         assert_eq!(a.log_odds(Cell::new(-12, -15)), 2.75);
         assert_eq!(a.log_odds(Cell::new(-14, -15)), 0.5);
         assert_eq!(a.log_odds(Cell::new(-15, -15)), 0.0);
-        assert_eq!(a.log_odds(Cell::new(-7, -16)), 0.9);
-        assert_eq!(a.log_odds(Cell::new(-1, -1)), -0.4);
+        assert_eq!(a.log_odds(Cell::new(-7, -16)), 0.875);
+        assert_eq!(a.log_odds(Cell::new(-1, -1)), -0.375);
         assert_eq!(a.tile_count(), b.tile_count());
-        // Clamped at the top (3.0 + 0.9 -> 3.5); a run past the tile's side is cut, a run of a row
+        // Clamped at the top (3.0 + 0.875 -> 3.5); a run past the tile's side is cut, a run of a row
         // past it or reversed is ignored.
         let mut c = grid();
         c.set_log_odds(Cell::new(2, 0), 3.0, &pool);
         let mut w = c.tile_writer(0, 0, &pool).expect("reserved");
-        w.add_run(0, 1, 3, 0.9);
-        w.add_run(1, 14, 40, 0.5);
-        w.add_run(16, 0, 3, 0.5);
-        w.add_run(2, 5, 4, 0.5);
-        w.add_run(3, 20, 30, 0.5);
+        w.add_run(0, 1, 3, log_odds_to_steps(0.875));
+        w.add_run(1, 14, 40, log_odds_to_steps(0.5));
+        w.add_run(16, 0, 3, log_odds_to_steps(0.5));
+        w.add_run(2, 5, 4, log_odds_to_steps(0.5));
+        w.add_run(3, 20, 30, log_odds_to_steps(0.5));
         assert_eq!(
             (c.log_odds(Cell::new(0, 0)), c.log_odds(Cell::new(1, 0)), c.log_odds(Cell::new(2, 0))),
-            (0.0, 0.9, 3.5)
+            (0.0, 0.875, 3.5)
         );
         assert_eq!(c.log_odds(Cell::new(4, 0)), 0.0);
         assert_eq!((c.log_odds(Cell::new(13, 1)), c.log_odds(Cell::new(15, 1))), (0.0, 0.5));
@@ -481,12 +488,44 @@ mod tests {
         a.set_log_odds(Cell::new(1, 1), 1.0, &pool);
         let mut b = grid();
         b.assign_from(&a, &pool);
-        b.tile_writer(0, 0, &pool).expect("reserved").add_run(1, 0, 1, 0.5);
+        b.tile_writer(0, 0, &pool).expect("reserved").add_run(1, 0, 1, log_odds_to_steps(0.5));
         assert_eq!(a.log_odds(Cell::new(1, 1)), 1.0);
         assert_eq!(a.log_odds(Cell::new(0, 1)), 0.0);
         assert_eq!(b.log_odds(Cell::new(1, 1)), 1.5);
         assert_eq!(b.log_odds(Cell::new(0, 1)), 0.5);
         assert!(!a.shares_tile_with(&b, Cell::new(0, 1)));
+    }
+
+    /// Cells hold log-odds in steps of 1/1024: values are rounded to the nearest step, saturate at
+    /// the 16-bit range and are clamped to the configured range in steps.
+    #[test]
+    fn cells_hold_log_odds_in_steps_of_1_1024() {
+        assert_eq!(log_odds_to_steps(0.9), 922); // 921.6
+        assert_eq!(log_odds_to_steps(-0.4), -410); // -409.6
+        assert_eq!(log_odds_to_steps(0.5 / 1024.0), 1); // a half step rounds away from zero
+        assert_eq!(log_odds_to_steps(-0.5 / 1024.0), -1);
+        assert_eq!(log_odds_to_steps(100.0), i16::MAX);
+        assert_eq!(log_odds_to_steps(-100.0), i16::MIN);
+        assert_eq!(log_odds_to_steps(f32::NAN), 0);
+        assert_eq!(steps_to_log_odds(922), 0.900390625);
+        let pool = TilePool::new(8);
+        let mut g = grid();
+        let c = Cell::new(3, 4);
+        g.reserve_cells(c, c);
+        g.add_log_odds(c, 0.9, &pool);
+        g.add_log_odds(c, 0.9, &pool);
+        assert_eq!(g.log_odds(c), 1844.0 / 1024.0);
+        g.add_log_odds(c, -0.4, &pool);
+        assert_eq!(g.log_odds(c), 1434.0 / 1024.0);
+        // The default clamp range, -2 and 3.5, is whole steps.
+        for _ in 0..5 {
+            g.add_log_odds(c, 0.9, &pool);
+        }
+        assert_eq!(g.log_odds(c), 3.5);
+        g.set_log_odds(c, -7.0, &pool);
+        assert_eq!(g.log_odds(c), -2.0);
+        g.set_log_odds(c, 0.3, &pool);
+        assert_eq!(g.log_odds(c), 307.0 / 1024.0);
     }
 
     #[test]

@@ -121,6 +121,9 @@ impl FilterConfig {
         )?;
         check(g.min_log_odds < 0.0, "grid.min_log_odds", g.min_log_odds, "must be negative")?;
         check(g.max_log_odds > 0.0, "grid.max_log_odds", g.max_log_odds, "must be positive")?;
+        // Cells hold log-odds in 16-bit steps of 1/1024 (crate::tile).
+        check(g.min_log_odds >= -31.0, "grid.min_log_odds", g.min_log_odds, "must be at least -31")?;
+        check(g.max_log_odds <= 31.0, "grid.max_log_odds", g.max_log_odds, "must be at most 31")?;
         let b = &self.beam;
         for (n, v) in
             [("beam.z_hit", b.z_hit), ("beam.z_short", b.z_short), ("beam.z_max", b.z_max), ("beam.z_rand", b.z_rand)]

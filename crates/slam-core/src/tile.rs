@@ -1,4 +1,4 @@
-//! Square tiles of log-odds cells, and the pool that recycles them so that copy-on-write in the
+//! Square tiles of log-odds cells (16-bit fixed point), and the pool that recycles them so that copy-on-write in the
 //! filter's steady state does not touch the heap.
 
 use crossbeam_queue::ArrayQueue;
@@ -6,22 +6,46 @@ use std::sync::Arc;
 
 /// log2 of the tile side in cells.
 pub const TILE_SHIFT: i32 = 4;
-/// Tile side in cells (16): small tiles keep copy-on-write copies cheap (1 KiB each).
+/// Tile side in cells (16): small tiles keep copy-on-write copies cheap (512 bytes each).
 pub const TILE_SIDE: i32 = 1 << TILE_SHIFT;
 /// Cells per tile.
 pub const TILE_CELLS: usize = (TILE_SIDE * TILE_SIDE) as usize;
 
-/// A block of `TILE_SIDE x TILE_SIDE` log-odds values, row-major (index `ly * TILE_SIDE + lx`).
+/// Fixed-point steps per unit of log-odds in a tile's cells: a cell holds `round(l * 1024)` in 16
+/// bits, so log-odds up to about +-32 in steps of 1/1024 (the clamp range is a few units). Half the
+/// bytes of `f32` cells: the map update is limited by the memory its tiles occupy (each particle
+/// has its own), and copy-on-write copies half as much. A step of 1/1024 is far below the evidence
+/// of one reading (0.4 to 0.9).
+pub const LOG_ODDS_STEPS_PER_UNIT: f32 = 1024.0;
+
+/// The fixed-point steps nearest to `log_odds` (halves away from zero), saturated to `i16`.
+#[inline]
+pub fn log_odds_to_steps(log_odds: f32) -> i16 {
+    let steps = log_odds * LOG_ODDS_STEPS_PER_UNIT;
+    // Truncating `steps +- 0.5` rounds; written out because `f32::round` is a libm call on the
+    // x86-64 baseline these builds target. The cast saturates (and maps NaN to 0).
+    let rounded = (steps + 0.5f32.copysign(steps)) as i32;
+    rounded.clamp(i16::MIN as i32, i16::MAX as i32) as i16
+}
+
+/// The log-odds of `steps` fixed-point steps (exact).
+#[inline]
+pub fn steps_to_log_odds(steps: i16) -> f32 {
+    steps as f32 * (1.0 / LOG_ODDS_STEPS_PER_UNIT)
+}
+
+/// A block of `TILE_SIDE x TILE_SIDE` cells, row-major (index `ly * TILE_SIDE + lx`).
 #[derive(Clone)]
 pub struct Tile {
-    /// Log-odds of each cell; 0 is the prior (unknown).
-    pub log_odds: [f32; TILE_CELLS],
+    /// Log-odds of each cell in fixed-point steps ([`LOG_ODDS_STEPS_PER_UNIT`]); 0 is the prior
+    /// (unknown).
+    pub log_odds_steps: [i16; TILE_CELLS],
 }
 
 impl Tile {
     /// A tile of unknown cells.
     pub fn unknown() -> Self {
-        Self { log_odds: [0.0; TILE_CELLS] }
+        Self { log_odds_steps: [0; TILE_CELLS] }
     }
 }
 
@@ -75,7 +99,7 @@ impl TilePool {
             Some(mut tile) => {
                 // Only unique tiles enter the pool, and nothing else can reach them there.
                 if let Some(t) = Arc::get_mut(&mut tile) {
-                    t.log_odds.copy_from_slice(&source.log_odds);
+                    t.log_odds_steps.copy_from_slice(&source.log_odds_steps);
                     return tile;
                 }
                 Arc::new(source.clone())
@@ -89,7 +113,7 @@ impl TilePool {
         match self.spare.pop() {
             Some(mut tile) => {
                 if let Some(t) = Arc::get_mut(&mut tile) {
-                    t.log_odds.fill(0.0);
+                    t.log_odds_steps.fill(0);
                     return tile;
                 }
                 Arc::new(Tile::unknown())
