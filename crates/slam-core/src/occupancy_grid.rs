@@ -507,7 +507,7 @@ mod tests {
         assert_eq!(log_odds_to_steps(100.0), i16::MAX);
         assert_eq!(log_odds_to_steps(-100.0), i16::MIN);
         assert_eq!(log_odds_to_steps(f32::NAN), 0);
-        assert_eq!(steps_to_log_odds(922), 0.900390625);
+        assert_eq!(steps_to_log_odds(922), 922.0 / 1024.0);
         let pool = TilePool::new(8);
         let mut g = grid();
         let c = Cell::new(3, 4);
