@@ -39,6 +39,14 @@ fn raycast(c: &mut Criterion) {
             black_box(sum)
         })
     });
+    // The same, four rays at a time with branch-free steps.
+    let mut out = vec![0.0; queries.len()];
+    group.bench_function("basement_grid_25m_dense_batch4", |b| {
+        b.iter(|| {
+            dense.cast_rays(&queries, 25.0, &mut out);
+            black_box(out.iter().sum::<f64>())
+        })
+    });
     // The same, jumping over empty 8 x 8 blocks (exact: same distances as the per-cell walk).
     let skipping = BlockSkipOccupancy::new(0.05, w, h, |c| map.blocks_ray(c));
     group.bench_function("basement_grid_25m_block_skip", |b| {

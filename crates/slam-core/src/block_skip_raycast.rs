@@ -24,7 +24,7 @@ use crate::raycast::axis_start;
 use crate::repeated_sum::AdditionChain;
 
 /// Log2 of the block sides in cells, coarse and fine.
-const BLOCK_SHIFTS: [i32; 1] = [6];
+const BLOCK_SHIFTS: [i32; 1] = [3];
 
 /// An occupancy bitmap padded with a border of obstacles, with a count of blocking cells per block.
 pub struct BlockSkipOccupancy {
