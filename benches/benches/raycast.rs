@@ -3,14 +3,12 @@
 //! - range_libc's benchmark: its basement_hallways_5cm map (1200 x 1200 cells of 5 cm), its "grid"
 //!   query set (every 10th pixel, 40 headings), max range 25 m, on a dense bitmap; skipped with a
 //!   message when `../shared/maps` is absent;
-//! - the same on slam-core's padded `DenseOccupancy` and on `BlockSkipOccupancy`, which jumps over
-//!   empty blocks (the fast paths for static maps);
+//! - the same on slam-core's padded `DenseOccupancy` (the fast path for static maps);
 //! - sonar-like rays (4 m) on a tiled per-particle map (the filter's `OccupancyGrid`), built from the
 //!   same map.
 
 use crawler_slam_benches::{Bitmap, basement_map_path, grid_queries};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use slam_core::block_skip_raycast::BlockSkipOccupancy;
 use slam_core::dense_raycast::DenseOccupancy;
 use slam_core::raycast::{OccupancyLookup, cast_ray};
 use slam_core::tile::TilePool;
@@ -35,25 +33,6 @@ fn raycast(c: &mut Criterion) {
             let mut sum = 0.0;
             for &(x, y, a) in &queries {
                 sum += dense.cast_ray(x, y, a, 25.0);
-            }
-            black_box(sum)
-        })
-    });
-    // The same, four rays at a time with branch-free steps.
-    let mut out = vec![0.0; queries.len()];
-    group.bench_function("basement_grid_25m_dense_batch4", |b| {
-        b.iter(|| {
-            dense.cast_rays(&queries, 25.0, &mut out);
-            black_box(out.iter().sum::<f64>())
-        })
-    });
-    // The same, jumping over empty 8 x 8 blocks (exact: same distances as the per-cell walk).
-    let skipping = BlockSkipOccupancy::new(0.05, w, h, |c| map.blocks_ray(c));
-    group.bench_function("basement_grid_25m_block_skip", |b| {
-        b.iter(|| {
-            let mut sum = 0.0;
-            for &(x, y, a) in &queries {
-                sum += skipping.cast_ray(x, y, a, 25.0);
             }
             black_box(sum)
         })

@@ -1,6 +1,6 @@
 //! Ray casting on a static dense bitmap, specialised for throughput: the map is padded with a
-//! one-cell border of obstacles, so the traversal needs no bounds checks, and it steps a linear
-//! index instead of computing one per cell. Same Amanatides-Woo traversal and the same distances
+//! one-cell border of obstacles, so the traversal needs no bounds checks, it steps a linear
+//! index instead of computing one per cell, and it tests the range once per 16 cells. Same Amanatides-Woo traversal and the same distances
 //! as [`cast_ray`](crate::raycast::cast_ray) (tested), for static maps (a simulator's world, a
 //! benchmark map); particle maps change every step and use the tiled grid.
 
@@ -64,165 +64,39 @@ impl DenseOccupancy {
         let (di_x, di_y) = (step_x as isize, step_y as isize * stride);
         let mut i = self.index(cell) as isize;
         loop {
-            let t = if t_max_x < t_max_y {
-                i += di_x;
-                let t = t_max_x;
-                t_max_x += t_delta_x;
-                t
-            } else {
-                i += di_y;
-                let t = t_max_y;
-                t_max_y += t_delta_y;
-                t
-            };
+            // The range is tested once per RANGE_TEST_EVERY steps, not every step: the steps' t
+            // never decrease, so a blocked cell entered at t < max_range_m had no step at or past
+            // the range before it (the distance is t), one entered at t >= max_range_m had (the
+            // walk gives max_range_m), and a run of steps without a blocked cell ends within range
+            // exactly when its last t does. Same distances, with one compare and branch less on
+            // most steps.
+            let mut t = 0.0;
+            for _ in 0..RANGE_TEST_EVERY {
+                t = if t_max_x < t_max_y {
+                    i += di_x;
+                    let t = t_max_x;
+                    t_max_x += t_delta_x;
+                    t
+                } else {
+                    i += di_y;
+                    let t = t_max_y;
+                    t_max_y += t_delta_y;
+                    t
+                };
+                // The border of obstacles stops every ray before the index can leave the array.
+                if self.padded[i as usize] != 0 {
+                    return if t >= max_range_m { max_range_m } else { t.max(0.0) };
+                }
+            }
             if t >= max_range_m {
                 return max_range_m;
             }
-            // The border of obstacles stops every ray before the index can leave the array.
-            if self.padded[i as usize] != 0 {
-                return t.max(0.0);
-            }
         }
-    }
-
-    /// [`Self::cast_ray`] for every `(x_m, y_m, angle_rad)` of `queries`, into `out` (same length;
-    /// panics otherwise), [`LANES`] rays at a time. Same distances as one `cast_ray` per query.
-    ///
-    /// Each lane steps without a branch on the x-or-y choice (selects instead): one ray alone is
-    /// then bound by the select's dependency chain, but the lanes' chains are independent and
-    /// overlap, and no lane pays a mispredicted branch.
-    pub fn cast_rays(&self, queries: &[(f64, f64, f64)], max_range_m: f64, out: &mut [f64]) {
-        assert_eq!(queries.len(), out.len(), "one output per query");
-        let mut next = 0;
-        let mut lanes = [Lane::IDLE; LANES];
-        for lane in &mut lanes {
-            match self.start_lane(queries, &mut next, out) {
-                Some(l) => *lane = l,
-                None => break,
-            }
-        }
-        let mut alive = lanes.map(|l| l.query != usize::MAX);
-        if alive.iter().all(|&a| a) {
-            'all: loop {
-                let mut done = [false; LANES];
-                let mut result = [0.0; LANES];
-                for k in 0..LANES {
-                    let l = &mut lanes[k];
-                    let take_x = l.t_max_x < l.t_max_y;
-                    let t = if take_x { l.t_max_x } else { l.t_max_y };
-                    l.t_max_x = if take_x { l.t_max_x + l.t_delta_x } else { l.t_max_x };
-                    l.t_max_y = if take_x { l.t_max_y } else { l.t_max_y + l.t_delta_y };
-                    l.i += if take_x { l.di_x } else { l.di_y };
-                    let out_of_range = t >= max_range_m;
-                    done[k] = out_of_range | (self.padded[l.i as usize] != 0);
-                    result[k] = if out_of_range { max_range_m } else { t.max(0.0) };
-                }
-                if done.iter().any(|&d| d) {
-                    let mut used_up = false;
-                    for k in 0..LANES {
-                        if done[k] {
-                            out[lanes[k].query] = result[k];
-                            match self.start_lane(queries, &mut next, out) {
-                                Some(l) => lanes[k] = l,
-                                None => {
-                                    alive[k] = false;
-                                    used_up = true;
-                                }
-                            }
-                        }
-                    }
-                    if used_up {
-                        break 'all;
-                    }
-                }
-            }
-        }
-        // The queries are used up: finish the lanes still walking one by one.
-        for (lane, _) in lanes.iter_mut().zip(alive).filter(|(_, a)| *a) {
-            out[lane.query] = loop {
-                if let Some(d) = self.step_lane(lane, max_range_m) {
-                    break d;
-                }
-            };
-        }
-    }
-
-    /// The walk of the next query that does not end at its start (those are written to `out`
-    /// directly), or `None` when the queries are used up.
-    #[inline]
-    fn start_lane(&self, queries: &[(f64, f64, f64)], next: &mut usize, out: &mut [f64]) -> Option<Lane> {
-        while let Some(&(x_m, y_m, angle_rad)) = queries.get(*next) {
-            let query = *next;
-            *next += 1;
-            let cell = self.geometry.cell_of(x_m, y_m);
-            if self.is_blocked(cell) {
-                out[query] = 0.0;
-                continue;
-            }
-            let res = self.geometry.resolution_m();
-            let (dir_y, dir_x) = angle_rad.sin_cos();
-            let stride = (self.width + 2) as isize;
-            let (step_x, t_max_x, t_delta_x) = axis_start(x_m, cell.ix, dir_x, res);
-            let (step_y, t_max_y, t_delta_y) = axis_start(y_m, cell.iy, dir_y, res);
-            return Some(Lane {
-                query,
-                i: self.index(cell) as isize,
-                di_x: step_x as isize,
-                di_y: step_y as isize * stride,
-                t_max_x,
-                t_max_y,
-                t_delta_x,
-                t_delta_y,
-            });
-        }
-        None
-    }
-
-    /// One cell of a lane's walk, as in [`Self::cast_ray`]: the distance when the ray ends.
-    #[inline(always)]
-    fn step_lane(&self, lane: &mut Lane, max_range_m: f64) -> Option<f64> {
-        let t = if lane.t_max_x < lane.t_max_y {
-            lane.i += lane.di_x;
-            let t = lane.t_max_x;
-            lane.t_max_x += lane.t_delta_x;
-            t
-        } else {
-            lane.i += lane.di_y;
-            let t = lane.t_max_y;
-            lane.t_max_y += lane.t_delta_y;
-            t
-        };
-        if t >= max_range_m {
-            return Some(max_range_m);
-        }
-        if self.padded[lane.i as usize] != 0 {
-            return Some(t.max(0.0));
-        }
-        None
     }
 }
 
-/// Rays walked at once by [`DenseOccupancy::cast_rays`].
-pub const LANES: usize = 4;
-
-/// One ray's walk in [`DenseOccupancy::cast_rays`].
-#[derive(Clone, Copy)]
-struct Lane {
-    query: usize,
-    i: isize,
-    di_x: isize,
-    di_y: isize,
-    t_max_x: f64,
-    t_max_y: f64,
-    t_delta_x: f64,
-    t_delta_y: f64,
-}
-
-impl Lane {
-    /// A lane without a ray (`query` out of range).
-    const IDLE: Lane =
-        Lane { query: usize::MAX, i: 0, di_x: 0, di_y: 0, t_max_x: 0.0, t_max_y: 0.0, t_delta_x: 0.0, t_delta_y: 0.0 };
-}
+/// Steps of [`DenseOccupancy::cast_ray`] between two range tests.
+const RANGE_TEST_EVERY: usize = 16;
 
 #[cfg(test)]
 mod tests {
@@ -257,25 +131,36 @@ mod tests {
         assert_eq!(m.cast_ray(-1.0, 1.55, 0.0, 10.0), 0.0);
     }
 
+    /// 61 x 47 cells of 0.1 m with posts at pseudo-random cells (seeded), `per_mille` of them.
+    fn scattered(seed: u64, per_mille: u64) -> DenseOccupancy {
+        DenseOccupancy::new(0.1, 61, 47, |c| {
+            let h = (c.ix as u64 * 73_856_093 ^ c.iy as u64 * 19_349_663 ^ seed).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            (h >> 40) % 1000 < per_mille
+        })
+    }
+
     proptest! {
+        /// Bit-identical to the generic traversal on maps from empty to cluttered, from starts
+        /// inside blocked cells, outside the bitmap and on cell edges, with ranges that end short
+        /// of a hit, inside the bitmap or beyond it (where the range test, made once per 16 steps,
+        /// has to give the same answer as one per step).
+        #[test]
+        fn equals_the_generic_traversal_anywhere(
+            seed in 0u64..1000, per_mille in prop_oneof![Just(0u64), 1u64..10, 10u64..300],
+            x in prop_oneof![-0.5f64..6.6, (-5i32..66).prop_map(|k| k as f64 * 0.1)],
+            y in prop_oneof![-0.5f64..5.2, (-5i32..52).prop_map(|k| k as f64 * 0.1)],
+            a in prop_oneof![-4.0f64..4.0, (-8i32..8).prop_map(|k| k as f64 * std::f64::consts::FRAC_PI_4)],
+            r in prop_oneof![0.0f64..12.0, (0i32..40).prop_map(|k| k as f64 * 0.1)],
+        ) {
+            let m = scattered(seed, per_mille);
+            prop_assert_eq!(m.cast_ray(x, y, a, r).to_bits(), cast_ray(&Same(&m), x, y, a, r).to_bits());
+        }
+
         /// The specialised traversal gives exactly the generic one's distances.
         #[test]
         fn equals_the_generic_traversal(x in 0.0f64..4.0, y in 0.0f64..3.0, a in -4.0f64..4.0, r in 0.1f64..8.0) {
             let m = room();
             prop_assert_eq!(m.cast_ray(x, y, a, r), cast_ray(&Same(&m), x, y, a, r));
-        }
-
-        /// The batch gives each query the single ray's distance, whatever the mix of rays that
-        /// end at once (blocked starts), soon or late.
-        #[test]
-        fn batch_equals_single_rays(queries in proptest::collection::vec((-0.5f64..4.5, -0.5f64..3.5, -4.0f64..4.0), 0..40),
-                                    r in 0.0f64..8.0) {
-            let m = room();
-            let mut out = vec![f64::NAN; queries.len()];
-            m.cast_rays(&queries, r, &mut out);
-            for (&(x, y, a), d) in queries.iter().zip(&out) {
-                prop_assert_eq!(d.to_bits(), m.cast_ray(x, y, a, r).to_bits());
-            }
         }
     }
 }

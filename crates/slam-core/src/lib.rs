@@ -11,7 +11,7 @@
 //! - geometry: [`angle`], [`pose`], [`cell`];
 //! - inputs: [`motion`] (the body-frame command), [`sensors`] (sonar and IMU readings, mounts);
 //! - maps: [`tile`], [`occupancy_grid`], [`inverse_sonar`], [`map_export`];
-//! - models: [`motion_model`], [`imu_fusion`], [`raycast`] (and [`dense_raycast`], [`block_skip_raycast`] for static maps, exact via [`repeated_sum`]), [`beam_model`], [`likelihood_field`],
+//! - models: [`motion_model`], [`imu_fusion`], [`raycast`] (and [`dense_raycast`] for static maps), [`beam_model`], [`likelihood_field`],
 //!   [`sensor_model`];
 //! - the filter: [`resampling`], [`estimate`], [`particle_filter`], seeded streams in [`rng`];
 //! - evaluation: [`metrics`].
@@ -19,7 +19,6 @@
 
 pub mod angle;
 pub mod beam_model;
-pub mod block_skip_raycast;
 pub mod cell;
 pub mod dense_raycast;
 pub mod estimate;
@@ -34,7 +33,6 @@ pub mod occupancy_grid;
 pub mod particle_filter;
 pub mod pose;
 pub mod raycast;
-pub mod repeated_sum;
 pub mod resampling;
 pub mod rng;
 pub mod sensor_model;
