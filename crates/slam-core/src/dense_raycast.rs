@@ -1,8 +1,9 @@
 //! Ray casting on a static dense bitmap, specialised for throughput: the map is padded with a
-//! one-cell border of obstacles, so the traversal needs no bounds checks, it steps a linear
-//! index instead of computing one per cell, and it tests the range once per 16 cells. Same Amanatides-Woo traversal and the same distances
-//! as [`cast_ray`](crate::raycast::cast_ray) (tested), for static maps (a simulator's world, a
-//! benchmark map); particle maps change every step and use the tiled grid.
+//! one-cell border of obstacles, so the traversal needs no bounds checks, it steps a linear index
+//! instead of computing one per cell, and it tests the range once per 16 cells. Same
+//! Amanatides-Woo traversal and the same distances as [`cast_ray`](crate::raycast::cast_ray)
+//! (tested, bit for bit), for static maps (a simulator's world, a benchmark map); particle maps
+//! change every step and use the tiled grid.
 
 use crate::cell::{Cell, CellGeometry};
 use crate::raycast::axis_start;
@@ -134,7 +135,8 @@ mod tests {
     /// 61 x 47 cells of 0.1 m with posts at pseudo-random cells (seeded), `per_mille` of them.
     fn scattered(seed: u64, per_mille: u64) -> DenseOccupancy {
         DenseOccupancy::new(0.1, 61, 47, |c| {
-            let h = (c.ix as u64 * 73_856_093 ^ c.iy as u64 * 19_349_663 ^ seed).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            let h =
+                ((c.ix as u64 * 73_856_093) ^ (c.iy as u64 * 19_349_663) ^ seed).wrapping_mul(0x9E37_79B9_7F4A_7C15);
             (h >> 40) % 1000 < per_mille
         })
     }
