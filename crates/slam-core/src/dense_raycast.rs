@@ -1,8 +1,9 @@
 //! Ray casting on a static dense bitmap, specialised for throughput: the map is padded with a
-//! one-cell border of obstacles, so the traversal needs no bounds checks, and it steps a linear
-//! index instead of computing one per cell. Same Amanatides-Woo traversal and the same distances
-//! as [`cast_ray`](crate::raycast::cast_ray) (tested), for static maps (a simulator's world, a
-//! benchmark map); particle maps change every step and use the tiled grid.
+//! one-cell border of obstacles, so the traversal needs no bounds checks, it steps a linear index
+//! instead of computing one per cell, and it tests the range once per 16 cells. Same
+//! Amanatides-Woo traversal and the same distances as [`cast_ray`](crate::raycast::cast_ray)
+//! (tested, bit for bit), for static maps (a simulator's world, a benchmark map); particle maps
+//! change every step and use the tiled grid.
 
 use crate::cell::{Cell, CellGeometry};
 use crate::raycast::axis_start;
@@ -64,27 +65,39 @@ impl DenseOccupancy {
         let (di_x, di_y) = (step_x as isize, step_y as isize * stride);
         let mut i = self.index(cell) as isize;
         loop {
-            let t = if t_max_x < t_max_y {
-                i += di_x;
-                let t = t_max_x;
-                t_max_x += t_delta_x;
-                t
-            } else {
-                i += di_y;
-                let t = t_max_y;
-                t_max_y += t_delta_y;
-                t
-            };
+            // The range is tested once per RANGE_TEST_EVERY steps, not every step: the steps' t
+            // never decrease, so a blocked cell entered at t < max_range_m had no step at or past
+            // the range before it (the distance is t), one entered at t >= max_range_m had (the
+            // walk gives max_range_m), and a run of steps without a blocked cell ends within range
+            // exactly when its last t does. Same distances, with one compare and branch less on
+            // most steps.
+            let mut t = 0.0;
+            for _ in 0..RANGE_TEST_EVERY {
+                t = if t_max_x < t_max_y {
+                    i += di_x;
+                    let t = t_max_x;
+                    t_max_x += t_delta_x;
+                    t
+                } else {
+                    i += di_y;
+                    let t = t_max_y;
+                    t_max_y += t_delta_y;
+                    t
+                };
+                // The border of obstacles stops every ray before the index can leave the array.
+                if self.padded[i as usize] != 0 {
+                    return if t >= max_range_m { max_range_m } else { t.max(0.0) };
+                }
+            }
             if t >= max_range_m {
                 return max_range_m;
-            }
-            // The border of obstacles stops every ray before the index can leave the array.
-            if self.padded[i as usize] != 0 {
-                return t.max(0.0);
             }
         }
     }
 }
+
+/// Steps of [`DenseOccupancy::cast_ray`] between two range tests.
+const RANGE_TEST_EVERY: usize = 16;
 
 #[cfg(test)]
 mod tests {
@@ -119,7 +132,32 @@ mod tests {
         assert_eq!(m.cast_ray(-1.0, 1.55, 0.0, 10.0), 0.0);
     }
 
+    /// 61 x 47 cells of 0.1 m with posts at pseudo-random cells (seeded), `per_mille` of them.
+    fn scattered(seed: u64, per_mille: u64) -> DenseOccupancy {
+        DenseOccupancy::new(0.1, 61, 47, |c| {
+            let h =
+                ((c.ix as u64 * 73_856_093) ^ (c.iy as u64 * 19_349_663) ^ seed).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            (h >> 40) % 1000 < per_mille
+        })
+    }
+
     proptest! {
+        /// Bit-identical to the generic traversal on maps from empty to cluttered, from starts
+        /// inside blocked cells, outside the bitmap and on cell edges, with ranges that end short
+        /// of a hit, inside the bitmap or beyond it (where the range test, made once per 16 steps,
+        /// has to give the same answer as one per step).
+        #[test]
+        fn equals_the_generic_traversal_anywhere(
+            seed in 0u64..1000, per_mille in prop_oneof![Just(0u64), 1u64..10, 10u64..300],
+            x in prop_oneof![-0.5f64..6.6, (-5i32..66).prop_map(|k| k as f64 * 0.1)],
+            y in prop_oneof![-0.5f64..5.2, (-5i32..52).prop_map(|k| k as f64 * 0.1)],
+            a in prop_oneof![-4.0f64..4.0, (-8i32..8).prop_map(|k| k as f64 * std::f64::consts::FRAC_PI_4)],
+            r in prop_oneof![0.0f64..12.0, (0i32..40).prop_map(|k| k as f64 * 0.1)],
+        ) {
+            let m = scattered(seed, per_mille);
+            prop_assert_eq!(m.cast_ray(x, y, a, r).to_bits(), cast_ray(&Same(&m), x, y, a, r).to_bits());
+        }
+
         /// The specialised traversal gives exactly the generic one's distances.
         #[test]
         fn equals_the_generic_traversal(x in 0.0f64..4.0, y in 0.0f64..3.0, a in -4.0f64..4.0, r in 0.1f64..8.0) {
