@@ -77,6 +77,12 @@ pub struct ExploreConfig {
     /// When no frontier can be reached, turn on the spot this many times (each `pid.max_turn_rad`)
     /// before stopping: the sonars look again at what blocks the way (default 24, two turns).
     pub blocked_look_arounds: u32,
+    /// When no frontier can be reached, frontiers whose unexplored region behind them is enclosed
+    /// and smaller than this are pockets, not unexplored space (default 200 cells, 0.5 m2 at 5 cm):
+    /// the inside of boxes and pillars, or a wall's thickness smeared by the pose error, seen
+    /// through a gap in the mapped walls. A room behind a gap is larger; its frontiers still stop
+    /// with `UnreachableFrontiersRemain`. 0 counts no pocket.
+    pub max_pocket_cells: usize,
     /// Step budget: after this many commands the explorer stops with `StepBudget` (default
     /// 100000).
     pub max_steps: u64,
@@ -116,6 +122,7 @@ impl Default for ExploreConfig {
             readmit_after_steps: 150,
             max_set_aside_rounds: 3,
             blocked_look_arounds: 24,
+            max_pocket_cells: 200,
             max_steps: 100_000,
             nav_margin_cells: 2,
             plan_through_unknown: true,
@@ -140,10 +147,14 @@ pub enum StopReason {
     /// No frontier (of the minimum size) is left in the robot's free space: the reachable space is
     /// mapped. Frontiers of isolated free patches may remain: free cells behind mapped walls that no
     /// free or traversable cell connects to the robot (stray sonar cones through walls, random
-    /// readings); nothing suggests a way there.
+    /// readings); nothing suggests a way there. Pockets may remain too: frontiers in the robot's
+    /// free space that it cannot reach, with less than `max_pocket_cells` of enclosed unexplored
+    /// space behind them.
     Explored {
         /// Frontiers left on isolated free patches.
         isolated: usize,
+        /// Unreachable frontiers of small enclosed pockets.
+        pockets: usize,
     },
     /// Frontiers remain, but none can be reached by the inflated robot (e.g. they lie behind a gap
     /// narrower than the robot).
@@ -172,10 +183,10 @@ pub enum StopReason {
 impl std::fmt::Display for StopReason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            StopReason::Explored { isolated: 0 } => write!(f, "explored: no frontiers left"),
-            StopReason::Explored { isolated } => write!(
+            StopReason::Explored { isolated: 0, pockets: 0 } => write!(f, "explored: no frontiers left"),
+            StopReason::Explored { isolated, pockets } => write!(
                 f,
-                "explored: no reachable frontier left ({isolated} frontier(s) of free patches behind mapped walls, not connected to the robot's free space)"
+                "explored: no reachable frontier left ({isolated} frontier(s) of free patches behind mapped walls, not connected to the robot's free space; {pockets} unreachable frontier(s) of small enclosed pockets)"
             ),
             StopReason::UnreachableFrontiersRemain { count } => {
                 write!(f, "{count} frontier(s) remain but none is reachable")
@@ -481,17 +492,29 @@ impl Explorer {
     /// The reason to stop when no frontier can be pursued; `unreachable` counts frontiers that
     /// exist (not set aside) but cannot be reached.
     ///
-    /// Frontiers that the robot's free space does not touch (see [`connected_space`]) are isolated:
-    /// when only those are left, the reachable space is explored.
+    /// Frontiers that the robot's free space does not touch (see [`connected_space`]) are isolated;
+    /// pockets are frontiers it touches but cannot reach (region growing over the inflated grid
+    /// finds no way) with at most `max_pocket_cells` enclosed unexplored cells behind them. When
+    /// only those are left, the reachable space is explored.
     fn final_reason(&self, nav: &NavGrid, inflated: &InflatedGrid, robot: Cell, unreachable: usize) -> StopReason {
         let all = self.frontiers_of(nav, |_| false);
         let connected = connected_space(nav, inflated, robot);
         let window = *nav.window();
         let touches = |f: &Frontier| f.cells.iter().any(|&c| window.index(c).is_some_and(|i| connected[i]));
         let isolated = all.iter().filter(|f| !touches(f)).count();
-        let count = all.len() - isolated;
+        let c = &self.config;
+        let reach_cells = c.frontier_reach_m / nav.resolution_m();
+        let is_pocket = |f: &Frontier| {
+            f.unexplored_cells <= c.max_pocket_cells
+                && matches!(
+                    closest_frontier_weighted(nav, inflated, std::slice::from_ref(f), robot, reach_cells, 1),
+                    Err(NoFrontierReached::Unreachable { .. })
+                )
+        };
+        let pockets = all.iter().filter(|f| touches(f) && is_pocket(f)).count();
+        let count = all.len() - isolated - pockets;
         if count == 0 {
-            StopReason::Explored { isolated }
+            StopReason::Explored { isolated, pockets }
         } else if unreachable == 0 && self.set_aside.iter().any(|s| s.reason == SetAsideReason::NoProgress) {
             StopReason::NoProgress { count }
         } else {

@@ -1,6 +1,7 @@
 //! The explorer on tiny synthetic worlds with a perfect line-of-sight sensor: it maps a two-room
 //! world and stops with `Explored`, and stops with `UnreachableFrontiersRemain` when the second
-//! room lies behind a gap narrower than the robot.
+//! room lies behind a gap narrower than the robot (but with `Explored` when behind the gap lies
+//! only a small pocket).
 
 use explore::{ExploreConfig, ExploreDecision, Explorer, StopReason};
 use slam_core::tile::TilePool;
@@ -18,13 +19,18 @@ struct World {
 impl World {
     /// Two rooms side by side, each 1.1 m x 1.1 m inside, joined by a door of `door_cells`.
     fn two_rooms(door_cells: i32) -> Self {
+        Self::rooms(door_cells, 23)
+    }
+
+    /// A room and, east of the wall at `divider_ix`, a second one, joined by a door of `door_cells`.
+    fn rooms(door_cells: i32, divider_ix: i32) -> Self {
         let (w, h) = (46, 24);
         let mut wall = vec![false; (w * h) as usize];
         for iy in 0..h {
             for ix in 0..w {
                 let border = ix == 0 || iy == 0 || ix == w - 1 || iy == h - 1;
                 let lo = h / 2 - door_cells / 2;
-                let divider = ix == 23 && !(lo..lo + door_cells).contains(&iy);
+                let divider = ix == divider_ix && !(lo..lo + door_cells).contains(&iy);
                 wall[(iy * w + ix) as usize] = border || divider;
             }
         }
@@ -143,6 +149,49 @@ fn a_gap_narrower_than_the_robot_leaves_unreachable_frontiers() {
     }
     // The robot never squeezed through: the far wall of the second room is unmapped.
     assert!(!run.map.is_occupied(Cell::new(45, 12)));
+}
+
+/// The same narrow gap into a closet 0.3 m wide (6 x 22 cells inside, some of them seen through
+/// the gap), with the building's outer walls mapped beforehand so that the closet is enclosed: the
+/// unexplored rest is a pocket below `max_pocket_cells` and the run is explored; with pockets not
+/// counted (`max_pocket_cells = 0`) the same run stops with unreachable frontiers.
+#[test]
+fn a_small_closet_behind_a_narrow_gap_is_a_pocket() {
+    let world = World::rooms(2, 38);
+    let run = |max_pocket_cells: usize| {
+        let pool = TilePool::new(64);
+        let mut map = OccupancyGrid::new(&GridConfig::default());
+        for iy in 0..world.h {
+            for ix in 0..world.w {
+                if ix == 0 || iy == 0 || ix == world.w - 1 || iy == world.h - 1 {
+                    map.set_log_odds(Cell::new(ix, iy), 3.0, &pool);
+                }
+            }
+        }
+        let mut explorer = Explorer::new(ExploreConfig { max_pocket_cells, ..ExploreConfig::default() });
+        let mut pose = Pose2::new(0.3, 0.6, 0.0);
+        loop {
+            world.sense(&mut map, &pool, &pose, 12);
+            match explorer.next_command(&map, &pose) {
+                ExploreDecision::Move(cmd) => {
+                    let next = cmd.apply(&pose);
+                    assert!(!world.collides(next.x_m, next.y_m, explorer.config().robot_radius_m));
+                    pose = next;
+                }
+                ExploreDecision::Stop(reason) => return (reason, map),
+            }
+            assert!(explorer.steps() < 3000);
+        }
+    };
+    let (reason, map) = run(200);
+    match reason {
+        StopReason::Explored { pockets, .. } => assert!(pockets >= 1, "{reason:?}"),
+        other => panic!("stopped with {other:?}"),
+    }
+    // The closet was not entered: its far corner is unknown.
+    assert_eq!(map.state(Cell::new(44, 1)), slam_core::CellState::Unknown);
+    let (reason, _) = run(0);
+    assert!(matches!(reason, StopReason::UnreachableFrontiersRemain { .. }), "{reason:?}");
 }
 
 #[test]
