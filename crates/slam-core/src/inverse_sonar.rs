@@ -555,6 +555,39 @@ mod tests {
         }
     }
 
+    /// Integrates `reading` `passes` times into two grids, by `integrate` and by the reference,
+    /// and compares them bit for bit over a square of 5 m around the sensor.
+    fn integrate_equals_the_reference(
+        model: &InverseSonarModel,
+        pose: &Pose2,
+        mount: &SonarMount,
+        reading: SonarReading,
+        resolution_m: f64,
+        passes: usize,
+    ) -> Result<(), proptest::test_runner::TestCaseError> {
+        let config = GridConfig { resolution_m, ..GridConfig::default() };
+        let pool = TilePool::new(64);
+        let (mut fast, mut slow) = (OccupancyGrid::new(&config), OccupancyGrid::new(&config));
+        for _ in 0..passes {
+            model.integrate(&mut fast, pose, mount, reading, &pool);
+            reference_integrate(model, &mut slow, pose, mount, reading, &pool);
+        }
+        let g = CellGeometry::new(resolution_m);
+        let (lo, hi) = (g.cell_of(pose.x_m - 5.0, pose.y_m - 5.0), g.cell_of(pose.x_m + 5.0, pose.y_m + 5.0));
+        for iy in lo.iy..=hi.iy {
+            for ix in lo.ix..=hi.ix {
+                let cell = Cell::new(ix, iy);
+                proptest::prop_assert_eq!(
+                    fast.log_odds(cell).to_bits(),
+                    slow.log_odds(cell).to_bits(),
+                    "cell {:?}",
+                    cell
+                );
+            }
+        }
+        Ok(())
+    }
+
     proptest::proptest! {
         #![proptest_config(proptest::prelude::ProptestConfig::with_cases(400))]
         #[test]
@@ -573,24 +606,9 @@ mod tests {
             });
             let mount = SonarMount { opening_rad: opening_deg.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
             let reading = if no_echo { SonarReading::NoEcho } else { SonarReading::Echo { range_m: range } };
-            let config = GridConfig { resolution_m: resolution, ..GridConfig::default() };
-            let pool = TilePool::new(64);
-            let pose = Pose2::new(x, y, yaw);
-            let (mut fast, mut slow) = (OccupancyGrid::new(&config), OccupancyGrid::new(&config));
             // Up to six passes: 6 x 0.9 and 6 x -0.4 pass the clamp limits 3.5 and -2. Openings of
             // 180 degrees and more bound the rows by the disc alone.
-            for _ in 0..passes {
-                model.integrate(&mut fast, &pose, &mount, reading, &pool);
-                reference_integrate(&model, &mut slow, &pose, &mount, reading, &pool);
-            }
-            let g = CellGeometry::new(resolution);
-            let (lo, hi) = (g.cell_of(x - 5.0, y - 5.0), g.cell_of(x + 5.0, y + 5.0));
-            for iy in lo.iy..=hi.iy {
-                for ix in lo.ix..=hi.ix {
-                    let cell = Cell::new(ix, iy);
-                    proptest::prop_assert_eq!(fast.log_odds(cell).to_bits(), slow.log_odds(cell).to_bits(), "cell {:?}", cell);
-                }
-            }
+            integrate_equals_the_reference(&model, &Pose2::new(x, y, yaw), &mount, reading, resolution, passes)?;
         }
     }
 
@@ -617,21 +635,8 @@ mod tests {
             let mount = SonarMount { opening_rad: opening_deg.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
             let range = half_cells as f64 * 0.5 * resolution;
             let reading = if no_echo { SonarReading::NoEcho } else { SonarReading::Echo { range_m: range } };
-            let config = GridConfig { resolution_m: resolution, ..GridConfig::default() };
-            let pool = TilePool::new(64);
-            let (x, y) = (kx as f64 * 0.5 * resolution, ky as f64 * 0.5 * resolution);
-            let pose = Pose2::new(x, y, yaw);
-            let (mut fast, mut slow) = (OccupancyGrid::new(&config), OccupancyGrid::new(&config));
-            model.integrate(&mut fast, &pose, &mount, reading, &pool);
-            reference_integrate(&model, &mut slow, &pose, &mount, reading, &pool);
-            let g = CellGeometry::new(resolution);
-            let (lo, hi) = (g.cell_of(x - 5.0, y - 5.0), g.cell_of(x + 5.0, y + 5.0));
-            for iy in lo.iy..=hi.iy {
-                for ix in lo.ix..=hi.ix {
-                    let cell = Cell::new(ix, iy);
-                    proptest::prop_assert_eq!(fast.log_odds(cell).to_bits(), slow.log_odds(cell).to_bits(), "cell {:?}", cell);
-                }
-            }
+            let pose = Pose2::new(kx as f64 * 0.5 * resolution, ky as f64 * 0.5 * resolution, yaw);
+            integrate_equals_the_reference(&model, &pose, &mount, reading, resolution, 1)?;
         }
     }
 
