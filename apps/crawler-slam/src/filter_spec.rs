@@ -19,8 +19,8 @@ const SHORTCUTS: &[(&str, &str, &str)] = &[
     ("radius", "likelihood_field.search_radius_m", "nearest-obstacle search radius in metres"),
     ("resolution", "grid.resolution_m", "map cell size in metres"),
     ("free_fraction", "inverse_sonar.free_cone_fraction", "share of the cone that is cleared"),
-    ("map_travel_m", "map_update.min_travel_m", "travel between map updates in metres (0: every step)"),
-    ("map_turn_rad", "map_update.min_rotation_rad", "rotation that updates the maps on its own (0: every step)"),
+    ("map_travel_m", "map_update.min_travel_m", "travel between map updates in metres (0: no travel trigger)"),
+    ("map_turn_rad", "map_update.min_rotation_rad", "rotation that updates the maps alone (0: no rotation trigger)"),
 ];
 
 /// A parsed filter spec: its display name and full configuration.

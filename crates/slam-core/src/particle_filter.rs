@@ -46,14 +46,15 @@ pub struct FilterConfig {
 /// When the particles' maps take in a step's readings. The readings of every step weight the
 /// particles; the maps integrate them once the robot has moved `min_travel_m` or turned
 /// `min_rotation_rad` (by the commanded motion) since the last map update, as GMapping's
-/// `linearUpdate` and `angularUpdate` gate its scans. The map update is most of a step's cost
-/// (docs/performance.md); the defaults (0, 0) update the maps at every step.
+/// `linearUpdate` and `angularUpdate` gate its scans. A limit of 0 is no trigger; with both at 0
+/// (the defaults) the maps take in every step. The map update is most of a step's cost
+/// (docs/performance.md), but updating less often cost the likelihood field accuracy there.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MapUpdateConfig {
-    /// Distance in metres the robot must travel between map updates (default 0: every step).
+    /// Distance in metres the robot must travel between map updates (default 0: no travel trigger).
     pub min_travel_m: f64,
-    /// Rotation in radians that triggers a map update on its own (default 0: every step).
+    /// Rotation in radians that triggers a map update on its own (default 0: no rotation trigger).
     pub min_rotation_rad: f64,
 }
 
@@ -329,8 +330,12 @@ impl ParticleFilter {
         let (travel_m, rotation_rad) = &mut self.since_map_update;
         *travel_m += motion.translation_m();
         *rotation_rad += motion.dyaw_rad.abs();
-        let limits = &self.config.map_update;
-        let due = *travel_m >= limits.min_travel_m || *rotation_rad >= limits.min_rotation_rad;
+        let (min_travel_m, min_rotation_rad) =
+            (self.config.map_update.min_travel_m, self.config.map_update.min_rotation_rad);
+        let every_step = min_travel_m == 0.0 && min_rotation_rad == 0.0;
+        let due = every_step
+            || (min_travel_m > 0.0 && *travel_m >= min_travel_m)
+            || (min_rotation_rad > 0.0 && *rotation_rad >= min_rotation_rad);
         if due {
             self.since_map_update = (0.0, 0.0);
         }

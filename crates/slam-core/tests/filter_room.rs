@@ -174,6 +174,17 @@ fn maps_take_in_readings_after_the_configured_travel_or_turn() {
     }
     // Travel 0.04, 0.08, 0.12 (update, restart), 0.04; turn 0.35 (update); turn 0.2 (no update).
     assert_eq!(updated, [false, false, true, false, true, false]);
+
+    // A limit of 0 is no trigger: with only the travel limit set, turning alone never updates.
+    let mut config = FilterConfig { particles: 8, ..FilterConfig::default() };
+    config.map_update.min_travel_m = 0.1;
+    let mut travel_only = ParticleFilter::new(config, geometry.clone(), start, 3).unwrap();
+    let turn = MotionCommand::new(0.0, 0.0, 0.5);
+    let updated: Vec<bool> = [turn, turn, forward, forward, forward]
+        .iter()
+        .map(|cmd| travel_only.step(cmd, &[], &sonar).map_updated)
+        .collect();
+    assert_eq!(updated, [false, false, false, false, true]);
 }
 
 #[test]
