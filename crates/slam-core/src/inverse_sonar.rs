@@ -291,8 +291,8 @@ impl CellRun {
 ///
 /// The runs equal the per-cell test's ([`ConeCellTest::delta`]) exactly: an end that falls within
 /// `1e-3` cells of a cell centre is decided by the per-cell test itself, and every other centre is
-/// so far from the boundary (`1e-3` cells, against rounding errors below `1e-9` cells) that both
-/// agree; rows where an edge runs nearly along the row are left to the per-cell test. A property
+/// so far from the boundary (`1e-3` cells, against rounding errors of at most a few `1e-6` cells,
+/// the worst in a chord near tangency, where the square root amplifies them) that both agree; rows where an edge runs nearly along the row are left to the per-cell test. A property
 /// test compares the grids bit for bit.
 struct ConeRows<'a> {
     test: &'a ConeCellTest,
@@ -374,9 +374,9 @@ impl<'a> ConeRows<'a> {
         for &(a, b) in edges {
             // a * dx >= b * dy: a lower bound on dx when a > 0, an upper bound when a < 0.
             if a >= Self::MIN_EDGE_SINE {
-                lo = lo.max(self.first_at_or_above(b * dy / a, &inside));
+                lo = lo.max(self.boundary_cell(b * dy / a, 1, &inside));
             } else if a <= -Self::MIN_EDGE_SINE {
-                hi = hi.min(self.last_at_or_below(b * dy / a, &inside));
+                hi = hi.min(self.boundary_cell(b * dy / a, -1, &inside));
             } else {
                 return None;
             }
@@ -392,7 +392,7 @@ impl<'a> ConeRows<'a> {
             return (1, 0);
         }
         let half_chord = half_chord_sq.max(0.0).sqrt();
-        (self.first_at_or_above(-half_chord, &inside), self.last_at_or_below(half_chord, &inside))
+        (self.boundary_cell(-half_chord, 1, &inside), self.boundary_cell(half_chord, -1, &inside))
     }
 
     /// The position (in cells: cell `ix`'s centre is at `ix`) of the point `dx` right of the apex,
@@ -403,29 +403,20 @@ impl<'a> ConeRows<'a> {
         ((self.test.ox + dx) * self.inv_resolution - 0.5).clamp(lo, hi)
     }
 
-    /// The first cell whose centre lies at or right of `dx`; a centre on it is decided by `inside`.
+    /// The cell next to the point `dx` right of the apex on the side `toward`: +1 gives the first
+    /// cell whose centre lies at or right of it, -1 the last at or left of it. A centre on the point
+    /// (within `TIE_CELLS`) is decided by `inside`.
     #[inline]
-    fn first_at_or_above(&self, dx: f64, inside: impl Fn(i32) -> bool) -> i32 {
+    fn boundary_cell(&self, dx: f64, toward: i32, inside: impl Fn(i32) -> bool) -> i32 {
         let u = self.position(dx);
         let nearest = round_to_integer(u);
         let n = nearest as i32;
         if (u - nearest).abs() <= Self::TIE_CELLS {
-            if inside(n) { n } else { n + 1 }
+            if inside(n) { n } else { n + toward }
+        } else if (nearest - u) * toward as f64 > 0.0 {
+            n
         } else {
-            n + i32::from(nearest < u)
-        }
-    }
-
-    /// The last cell whose centre lies at or left of `dx`; a centre on it is decided by `inside`.
-    #[inline]
-    fn last_at_or_below(&self, dx: f64, inside: impl Fn(i32) -> bool) -> i32 {
-        let u = self.position(dx);
-        let nearest = round_to_integer(u);
-        let n = nearest as i32;
-        if (u - nearest).abs() <= Self::TIE_CELLS {
-            if inside(n) { n } else { n - 1 }
-        } else {
-            n - i32::from(nearest > u)
+            n + toward
         }
     }
 }
