@@ -7,7 +7,9 @@
 //!    cell first ([`nearest_traversable`]);
 //! 2. find the closest frontier by path ([`closest_frontier_weighted`]); if none can be reached,
 //!    turn on the spot up to `blocked_look_arounds` times (a sonar arc may close a door for one
-//!    search) before stopping;
+//!    search), then plan over the robot's own [`Trail`] as well (`plan_over_trail`: an arc that
+//!    stays closes the door the robot came through), and stop only when that reaches nothing
+//!    either;
 //! 3. if the robot already stands within reach of it, turn on the spot so the sonars sweep it;
 //!    if its goal cell is next to the robot (`direct_walk_cells`), walk straight to it with the PID;
 //!    otherwise plan with [`DStarLite`], reusing the planner while the goal and the window stay the
@@ -28,6 +30,7 @@ use crate::inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable
 use crate::nav_grid::NavGrid;
 use crate::pid::{PidConfig, Steer, WaypointFollower};
 use crate::region_growing::{NoFrontierReached, closest_frontier_weighted};
+use crate::trail::Trail;
 use serde::{Deserialize, Serialize};
 use slam_core::{Cell, MotionCommand, OccupancyGrid, Pose2};
 
@@ -83,6 +86,14 @@ pub struct ExploreConfig {
     /// through a gap in the mapped walls. A room behind a gap is larger; its frontiers still stop
     /// with `UnreachableFrontiersRemain`. 0 counts no pocket.
     pub max_pocket_cells: usize,
+    /// When no frontier can be reached even after looking around, plan with the cells the robot
+    /// has stood on in the last `trail_steps` commands traversable ([`Trail`]) until a frontier is
+    /// reachable without them again (default 1000; 0: never). Mapped walls across the trail are
+    /// sonar arcs across a door the robot walked through, or the map and the trail disagree by the
+    /// pose error, which is why only the recent trail counts; the front sonar looks ahead as the
+    /// robot walks. The stop reason is then decided on the grid with the trail, so a building
+    /// behind such an arc is not called explored.
+    pub trail_steps: u64,
     /// Step budget: after this many commands the explorer stops with `StepBudget` (default
     /// 100000).
     pub max_steps: u64,
@@ -123,6 +134,7 @@ impl Default for ExploreConfig {
             max_set_aside_rounds: 3,
             blocked_look_arounds: 24,
             max_pocket_cells: 200,
+            trail_steps: 1000,
             max_steps: 100_000,
             nav_margin_cells: 2,
             plan_through_unknown: true,
@@ -260,6 +272,9 @@ enum Search {
     Command(MotionCommand),
     /// A goal was set aside; search again.
     Retry,
+    /// Nothing can be reached on this grid, but the trail may open a way (planning over it is
+    /// allowed and not yet in use).
+    Blocked,
     /// Stop.
     Stop(StopReason),
 }
@@ -292,6 +307,10 @@ pub struct Explorer {
     blocked_looks: u32,
     /// Translations refused by the step guard.
     guarded_steps: u64,
+    /// The cells the estimated pose has stood on.
+    trail: Trail,
+    /// Planning over the trail, because nothing was reachable without it.
+    on_trail: bool,
 }
 
 impl Explorer {
@@ -317,6 +336,8 @@ impl Explorer {
             searches: 0,
             blocked_looks: 0,
             guarded_steps: 0,
+            trail: Trail::new(),
+            on_trail: false,
         }
     }
 
@@ -335,6 +356,7 @@ impl Explorer {
         if let Some(reason) = self.stopped {
             return ExploreDecision::Stop(reason);
         }
+        self.trail.record(map.geometry().cell_of(pose.x_m, pose.y_m), self.steps);
         if self.collision {
             return self.stop(StopReason::Collision);
         }
@@ -376,7 +398,7 @@ impl Explorer {
                     return self.emit(MotionCommand::new(0.0, 0.0, self.config.pid.max_turn_rad));
                 }
                 Search::Command(cmd) => return self.emit(cmd),
-                Search::Retry => {}
+                Search::Retry | Search::Blocked => {}
                 Search::Stop(reason) => return self.stop(reason),
             }
         }
@@ -438,6 +460,17 @@ impl Explorer {
     /// The inflated grid of the last search.
     pub fn inflated(&self) -> Option<&InflatedGrid> {
         self.inflated.as_ref()
+    }
+
+    /// The cells the estimated pose has stood on so far.
+    pub fn trail(&self) -> &Trail {
+        &self.trail
+    }
+
+    /// True while the explorer plans over its trail because nothing was reachable without it
+    /// ([`ExploreConfig::trail_steps`]).
+    pub fn is_on_trail(&self) -> bool {
+        self.on_trail
     }
 
     /// Node expansions of the current D* Lite planner: `(total, last search or repair)`.
@@ -602,40 +635,91 @@ impl Explorer {
         let robot = geometry.cell_of(pose.x_m, pose.y_m);
         let mut nav = NavGrid::from_map(map, &[robot], c.nav_margin_cells);
         nav.mark_footprint_free(robot, c.robot_radius_m / res);
-        let inflated = InflatedGrid::with_unknown(
+        let plain = InflatedGrid::with_unknown(
             &nav,
             inflation_radius_cells(c.robot_radius_m, c.inflation_margin_m, res),
             c.plan_through_unknown,
         );
         let aside_cells = c.set_aside_radius_m / res;
         let reach_cells = c.frontier_reach_m / res;
+        let factor = c.unknown_cost_factor;
         self.frontiers = self.frontiers_of(&nav, |cell| self.is_set_aside(cell, aside_cells));
+        if self.on_trail {
+            let reachable_without = plain.is_traversable(robot)
+                && closest_frontier_weighted(&nav, &plain, &self.frontiers, robot, reach_cells, factor).is_ok();
+            self.on_trail = !reachable_without;
+        }
+        let with_trail = |explorer: &Self| {
+            let mut grid = plain.clone();
+            grid.mark_traversable(explorer.recent_trail());
+            grid
+        };
 
-        let result = if !inflated.is_traversable(robot) {
-            match nearest_traversable(&nav, &inflated, robot) {
+        let mut planned_on = if self.on_trail { with_trail(self) } else { plain.clone() };
+        let mut result = self.search_on(&nav, &planned_on, &plain, robot, &geometry, reach_cells);
+        if matches!(result, Search::Blocked) {
+            self.on_trail = true;
+            planned_on = with_trail(self);
+            result = self.search_on(&nav, &planned_on, &plain, robot, &geometry, reach_cells);
+        }
+        self.nav = Some(nav);
+        self.inflated = Some(planned_on);
+        result
+    }
+
+    /// Whether a blocked search may be retried over the trail: allowed, not in use yet, and there
+    /// is one.
+    fn trail_may_help(&self) -> bool {
+        self.config.trail_steps > 0 && !self.on_trail && !self.trail.is_empty()
+    }
+
+    /// The trail of the last `trail_steps` commands.
+    fn recent_trail(&self) -> impl Iterator<Item = Cell> + '_ {
+        self.trail.recent(self.steps.saturating_sub(self.config.trail_steps))
+    }
+
+    /// Escapes from the inflation, or pursues the closest frontier, on the grid `inflated` (the
+    /// trail's cells traversable or not); a stop reason is decided on `plain`, the grid without
+    /// the trail.
+    fn search_on(
+        &mut self,
+        nav: &NavGrid,
+        inflated: &InflatedGrid,
+        plain: &InflatedGrid,
+        robot: Cell,
+        geometry: &slam_core::CellGeometry,
+        reach_cells: f64,
+    ) -> Search {
+        if !inflated.is_traversable(robot) {
+            match nearest_traversable(nav, inflated, robot) {
                 Some(path) => {
                     self.mode = Mode::Escape;
-                    self.follower.set_path(&path[1..], &geometry);
+                    self.follower.set_path(&path[1..], geometry);
                     self.goal = path.last().copied();
                     self.path = path;
                     Search::Follow
                 }
+                None if self.trail_may_help() => Search::Blocked,
                 None => Search::Stop(StopReason::Trapped),
             }
         } else {
-            self.pursue_frontier(&nav, &inflated, robot, reach_cells)
-        };
-        self.nav = Some(nav);
-        self.inflated = Some(inflated);
-        result
+            self.pursue_frontier(nav, inflated, plain, robot, reach_cells)
+        }
     }
 
-    fn pursue_frontier(&mut self, nav: &NavGrid, inflated: &InflatedGrid, robot: Cell, reach_cells: f64) -> Search {
+    fn pursue_frontier(
+        &mut self,
+        nav: &NavGrid,
+        inflated: &InflatedGrid,
+        plain: &InflatedGrid,
+        robot: Cell,
+        reach_cells: f64,
+    ) -> Search {
         let factor = self.config.unknown_cost_factor;
         let reach = match closest_frontier_weighted(nav, inflated, &self.frontiers, robot, reach_cells, factor) {
             Ok(reach) => reach,
             Err(NoFrontierReached::NoFrontiers) if self.readmit_set_aside() => return Search::Retry,
-            Err(NoFrontierReached::NoFrontiers) => return Search::Stop(self.final_reason(nav, inflated, robot, 0)),
+            Err(NoFrontierReached::NoFrontiers) => return Search::Stop(self.final_reason(nav, plain, robot, 0)),
             Err(NoFrontierReached::Unreachable { .. }) if self.readmit_set_aside() => return Search::Retry,
             Err(NoFrontierReached::Unreachable { .. }) if self.blocked_looks < self.config.blocked_look_arounds => {
                 // The way may be blocked by a wall that is not there (a sonar arc across a door):
@@ -646,8 +730,9 @@ impl Explorer {
                 self.steps_since_search = self.config.steps_per_plan;
                 return Search::Command(MotionCommand::new(0.0, 0.0, self.config.pid.max_turn_rad));
             }
+            Err(NoFrontierReached::Unreachable { .. }) if self.trail_may_help() => return Search::Blocked,
             Err(NoFrontierReached::Unreachable { count }) => {
-                return Search::Stop(self.final_reason(nav, inflated, robot, count));
+                return Search::Stop(self.final_reason(nav, plain, robot, count));
             }
             Err(NoFrontierReached::StartNotTraversable) => {
                 unreachable!("the start was checked to be traversable")

@@ -90,6 +90,17 @@ impl InflatedGrid {
     pub fn is_inflated(&self, cell: Cell) -> bool {
         self.window.index(cell).is_some_and(|i| self.inflated[i])
     }
+
+    /// Makes `cells` traversable whatever the map says now (cells outside the window are
+    /// ignored): the robot stood there ([`crate::trail::Trail`]). Their inflation is kept, so
+    /// [`is_inflated`](Self::is_inflated) still tells that a mapped obstacle is near.
+    pub fn mark_traversable(&mut self, cells: impl IntoIterator<Item = Cell>) {
+        for cell in cells {
+            if let Some(i) = self.window.index(cell) {
+                self.traversable[i] = true;
+            }
+        }
+    }
 }
 
 /// The shortest way (8-connected, integer costs 10 / 14, no corner cutting) from `start` to the

@@ -12,6 +12,7 @@
 //! - [`region_growing`]: the closest frontier by path (Dijkstra-ordered region growing);
 //! - [`dstar_lite`]: D* Lite (Koenig and Likhachev 2002) with incremental repair;
 //! - [`pid`]: the seed's PID on the heading error and a waypoint follower;
+//! - [`trail`]: the cells the robot has stood on, a way through doors that sonar arcs closed;
 //! - [`explorer`]: the loop that ties them together, one command per call, and always says why it
 //!   stops.
 //!
@@ -52,6 +53,7 @@ pub mod inflation;
 pub mod nav_grid;
 pub mod pid;
 pub mod region_growing;
+pub mod trail;
 
 pub use dstar_lite::{DStarLite, PlannerError};
 pub use explorer::{
@@ -63,3 +65,4 @@ pub use inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
 pub use nav_grid::{NavCell, NavGrid};
 pub use pid::{HeadingPid, PidConfig, Steer, WaypointFollower};
 pub use region_growing::{FrontierReach, NoFrontierReached, closest_frontier, closest_frontier_weighted};
+pub use trail::Trail;

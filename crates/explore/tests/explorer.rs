@@ -296,3 +296,74 @@ fn a_wall_mapped_after_the_search_stops_the_stale_plan() {
     assert!(!second_step(false), "without the guard the stale plan steps into the new wall's inflation");
     assert!(second_step(true), "with the guard the step keeps clear of the new wall");
 }
+
+/// A sonar arc across the door the robot came through (drawn again at every step, so looking
+/// around does not clear it) cuts it off from the unexplored west end of the first room. Without
+/// the trail (`trail_steps = 0`) that end is a patch behind a mapped wall and the run stops as
+/// "explored" with it unknown; with the trail the robot walks back through the door it stood in
+/// and maps it.
+#[test]
+fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
+    let world = World::two_rooms(8);
+    let door: Vec<Cell> = (8..16).map(|iy| Cell::new(23, iy)).collect();
+    let west_strip = |ix: i32| ix <= 6;
+    // The map as the robot saw it: all mapped but `unknown_from(ix)` and the west strip.
+    let mapped = |pool: &TilePool, west_strip_known: bool, unknown_from_ix: i32| {
+        let mut map = OccupancyGrid::new(&GridConfig::default());
+        for iy in -1..=world.h {
+            for ix in -1..=world.w {
+                let c = Cell::new(ix, iy);
+                if world.is_wall(c) {
+                    map.set_log_odds(c, 3.0, pool);
+                } else if (west_strip_known || ix > 6) && ix < unknown_from_ix {
+                    map.set_log_odds(c, -2.0, pool);
+                }
+            }
+        }
+        map
+    };
+    let run = |trail_steps: u64| {
+        let pool = TilePool::new(64);
+        let mut explorer = Explorer::new(ExploreConfig { trail_steps, ..ExploreConfig::default() });
+        // The robot walked east through the open door towards the unknown east end of the second
+        // room (the poses are given; its commands on the way are not followed).
+        let walk_map = mapped(&pool, true, 40);
+        for k in 0..=20 {
+            let pose = Pose2::new(0.625 + 0.05 * f64::from(k), 0.6, 0.0);
+            assert!(matches!(explorer.next_command(&walk_map, &pose), ExploreDecision::Move(_)));
+        }
+        assert!(explorer.trail().last_step(Cell::new(23, 12)).is_some(), "the trail passes the door");
+        // Now the second room is mapped, the west strip of the first one is not, and the door is
+        // closed by the arc.
+        let mut map = mapped(&pool, false, i32::MAX);
+        let mut pose = Pose2::new(1.625, 0.6, 0.0);
+        let mut crossed_back = false;
+        loop {
+            world.sense(&mut map, &pool, &pose, 12);
+            for &c in &door {
+                map.set_log_odds(c, 3.0, &pool);
+            }
+            match explorer.next_command(&map, &pose) {
+                ExploreDecision::Move(cmd) => {
+                    let next = cmd.apply(&pose);
+                    assert!(!world.collides(next.x_m, next.y_m, explorer.config().robot_radius_m));
+                    pose = next;
+                    crossed_back |= pose.x_m < 1.1;
+                }
+                ExploreDecision::Stop(reason) => return (reason, map, crossed_back),
+            }
+            assert!(explorer.steps() < 3000, "no stop");
+        }
+    };
+    let strip_state = |map: &OccupancyGrid| map.state(Cell::new(3, 12));
+
+    let (reason, map, crossed_back) = run(0);
+    assert!(matches!(reason, StopReason::Explored { isolated, .. } if isolated >= 1), "{reason:?}");
+    assert!(!crossed_back);
+    assert_eq!(strip_state(&map), slam_core::CellState::Unknown, "a false 'explored' without the trail");
+
+    let (reason, map, crossed_back) = run(ExploreConfig::default().trail_steps);
+    assert!(crossed_back, "the robot went back through the door: {reason:?}");
+    assert_eq!(strip_state(&map), slam_core::CellState::Free, "the west end is mapped");
+    assert!(matches!(reason, StopReason::Explored { .. }), "{reason:?}");
+}
