@@ -306,7 +306,6 @@ fn a_wall_mapped_after_the_search_stops_the_stale_plan() {
 fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
     let world = World::two_rooms(8);
     let door: Vec<Cell> = (8..16).map(|iy| Cell::new(23, iy)).collect();
-    let west_strip = |ix: i32| ix <= 6;
     // The map as the robot saw it: all mapped but `unknown_from(ix)` and the west strip.
     let mapped = |pool: &TilePool, west_strip_known: bool, unknown_from_ix: i32| {
         let mut map = OccupancyGrid::new(&GridConfig::default());
