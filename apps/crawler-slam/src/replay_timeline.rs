@@ -207,6 +207,10 @@ pub(crate) mod tests {
         scrubbed.seek(1000).unwrap();
         assert_eq!(scrubbed.step(), 90, "seeking past the end stops at the end");
         assert_eq!(state(&scrubbed), state(&straight));
+        // The steps replayed again after each seek back are timed once: one time per step kept.
+        for track in &scrubbed.session().filters {
+            assert_eq!(track.step_times.len(), 90);
+        }
         assert_eq!(scrubbed.checkpoints.iter().map(|c| c.step).collect::<Vec<_>>(), vec![0, 25, 50, 75]);
 
         // The headless replay's loop gives the same estimates.

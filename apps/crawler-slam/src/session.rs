@@ -45,8 +45,16 @@ pub struct FilterTrack {
     pub estimates: Vec<Pose2>,
     /// N_eff after each step.
     pub n_eff: Vec<f64>,
-    /// Wall-clock time spent in `step`.
-    pub step_time: Duration,
+    /// Wall-clock time spent in `step`, one entry per step (truncated with the history, so that
+    /// steps replayed again after a seek back are not counted twice).
+    pub step_times: Vec<Duration>,
+}
+
+impl FilterTrack {
+    /// Wall-clock time spent in `step` over the steps kept.
+    pub fn step_time(&self) -> Duration {
+        self.step_times.iter().sum()
+    }
 }
 
 /// The state of a running session.
@@ -83,7 +91,7 @@ impl<S: CrawlerSource> Session<S> {
                 filter,
                 estimates: Vec::new(),
                 n_eff: Vec::new(),
-                step_time: Duration::ZERO,
+                step_times: Vec::new(),
             });
         }
         let initial = source.observe()?;
@@ -111,7 +119,7 @@ impl<S: CrawlerSource> Session<S> {
         for track in &mut self.filters {
             let t0 = Instant::now();
             let summary = track.filter.step(&command, &observation.imu, &observation.sonar);
-            track.step_time += t0.elapsed();
+            track.step_times.push(t0.elapsed());
             track.estimates.push(summary.estimate.mean);
             track.n_eff.push(summary.n_eff);
         }
@@ -131,7 +139,7 @@ impl<S: CrawlerSource> Session<S> {
     }
 
     /// Forgets everything after step `steps`: commands, observations, dead reckoning, every
-    /// filter's estimates and N_eff, and the collisions among the forgotten moves. The filters and
+    /// filter's estimates, N_eff and step times, and the collisions among the forgotten moves. The filters and
     /// the source are the caller's to put back into their state after step `steps` (the replay
     /// timeline restores both from a checkpoint). A recorder, if any, has already written them.
     pub fn truncate_history(&mut self, steps: usize) {
@@ -142,6 +150,7 @@ impl<S: CrawlerSource> Session<S> {
         for track in &mut self.filters {
             track.estimates.truncate(steps);
             track.n_eff.truncate(steps);
+            track.step_times.truncate(steps);
         }
     }
 
