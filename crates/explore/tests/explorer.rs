@@ -306,7 +306,8 @@ fn a_wall_mapped_after_the_search_stops_the_stale_plan() {
 fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
     let world = World::two_rooms(8);
     let door: Vec<Cell> = (8..16).map(|iy| Cell::new(23, iy)).collect();
-    // The map as the robot saw it: all mapped but `unknown_from(ix)` and the west strip.
+    // The map as the robot saw it: everything mapped but the cells from `unknown_from_ix` east
+    // and, unless `west_strip_known`, the west strip of the first room (ix 1..=6).
     let mapped = |pool: &TilePool, west_strip_known: bool, unknown_from_ix: i32| {
         let mut map = OccupancyGrid::new(&GridConfig::default());
         for iy in -1..=world.h {
@@ -365,4 +366,47 @@ fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
     assert!(crossed_back, "the robot went back through the door: {reason:?}");
     assert_eq!(strip_state(&map), slam_core::CellState::Free, "the west end is mapped");
     assert!(matches!(reason, StopReason::Explored { .. }), "{reason:?}");
+}
+
+/// The step guard lets escapes pass ([`ExploreConfig::guard_steps`]): the robot stands inside the
+/// inflation at the bottom of a corridor whose only way out narrows past a wall stub, so every
+/// escape step through the narrowing comes nearer to a mapped wall than the robot is now. Guarded,
+/// such a step would be refused at every search and the escape would never end; exempted, the
+/// robot walks out into the room.
+#[test]
+fn the_step_guard_lets_an_escape_pass_a_narrowing() {
+    let pool = TilePool::new(16);
+    let mut map = OccupancyGrid::new(&GridConfig::default());
+    // A room (ix 0..=20, iy 10..=20, its east end unknown) and, below its floor (iy 9), a
+    // corridor ix 8..=11 down to iy 0, with a wall stub at (10, 7).
+    for iy in -1..=21 {
+        for ix in -1..=21 {
+            let room = (0..=20).contains(&ix) && (10..=20).contains(&iy);
+            let corridor = (8..=11).contains(&ix) && (0..=9).contains(&iy);
+            let value = if (room || corridor) && Cell::new(ix, iy) != Cell::new(10, 7) {
+                if ix >= 16 && room {
+                    continue;
+                }
+                -2.0
+            } else {
+                3.0
+            };
+            map.set_log_odds(Cell::new(ix, iy), value, &pool);
+        }
+    }
+    let mut explorer = Explorer::new(ExploreConfig { guard_steps: true, ..ExploreConfig::default() });
+    let mut pose = Pose2::new(0.475, 0.125, 0.0);
+    let mut escaped = false;
+    for _ in 0..300 {
+        match explorer.next_command(&map, &pose) {
+            ExploreDecision::Move(cmd) => pose = cmd.apply(&pose),
+            ExploreDecision::Stop(reason) => panic!("stopped with {reason:?} at {pose:?}"),
+        }
+        if pose.y_m > 0.6 {
+            escaped = true;
+            break;
+        }
+    }
+    assert!(escaped, "still in the corridor at {pose:?} after {} steps", explorer.steps());
+    assert_eq!(explorer.guarded_steps(), 0, "no escape step was refused");
 }
