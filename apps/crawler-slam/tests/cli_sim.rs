@@ -279,12 +279,12 @@ fn exploring_the_loop_stops_by_itself_without_collisions() {
 }
 
 /// Issue 5's full check 1: the run above stops with `explored` and at least 90 % of the reachable
-/// free space mapped. It does not pass yet: the run stops with `explored` (its last two frontiers
-/// are small enclosed pockets it cannot reach), but the map marks about 12 % of the reachable free
-/// cells occupied, mostly walls displaced by the pose error (0.37 m ATE), so it stops at 81.6 %
+/// free space mapped. It does not pass yet: the run stops at 81.3 % with 40 frontiers it cannot
+/// reach (unexplored space seen through gaps in the mapped walls); the map marks about 12 % of the
+/// reachable free cells occupied, mostly walls displaced by the pose error (0.35 m ATE)
 /// (`docs/experiments.md`).
 #[test]
-#[ignore = "issue 5 check 1 is not met yet: explored_fraction 0.816 < 0.9 (the stop reason is explored)"]
+#[ignore = "issue 5 check 1 is not met yet: explored_fraction 0.813 < 0.9, stop reason unreachable frontiers"]
 fn issue_5_check_1_loop_is_explored_to_90_percent() {
     let (r, running) = explore_loop_seed_1();
     let e = &r["exploration"];
