@@ -74,6 +74,9 @@ pub struct ExplorationReport {
     pub collisions: usize,
     /// Why it stopped.
     pub stop_reason: String,
+    /// Commands issued while the explorer planned over its own trail because nothing was
+    /// reachable without it (0 when driving to a goal).
+    pub steps_over_trail: u64,
     /// `(step, explored_fraction)` every 100 steps.
     pub coverage: Vec<(usize, f64)>,
 }
@@ -122,10 +125,11 @@ impl RunReport {
         );
         if let Some(e) = &self.exploration {
             out += &format!(
-                "exploration: {} | explored {:.1}% of the reachable free space | {} steps, {:.1} m, {} collisions\n",
+                "exploration: {} | explored {:.1}% of the reachable free space | {} steps ({} over its trail), {:.1} m, {} collisions\n",
                 e.stop_reason,
                 100.0 * e.explored_fraction,
                 e.steps,
+                e.steps_over_trail,
                 e.path_length_m,
                 e.collisions
             );

@@ -248,7 +248,7 @@ impl SimRunPlan {
                     }
                 }
                 let reachable = reachable_free_points(&self.world, &self.start, self.geometry.radius_m);
-                exploration = Some(self.exploration_report(&session, stop, Vec::new(), &reachable));
+                exploration = Some(self.exploration_report(&session, stop, Vec::new(), &reachable, 0));
             }
         }
         session.finish_recording()?;
@@ -290,7 +290,7 @@ impl SimRunPlan {
             }
         }
         let stop = stop.unwrap_or_else(|| format!("step budget: {} steps used up with frontiers left", self.steps));
-        Ok(self.exploration_report(session, stop, coverage, &reachable))
+        Ok(self.exploration_report(session, stop, coverage, &reachable, explorer.steps_over_trail()))
     }
 
     fn exploration_report(
@@ -299,6 +299,7 @@ impl SimRunPlan {
         stop_reason: String,
         coverage: Vec<(usize, f64)>,
         reachable: &[(f64, f64)],
+        steps_over_trail: u64,
     ) -> ExplorationReport {
         let explored_fraction =
             crate::evaluation::free_fraction(&session.filters[0].filter.best_particle().map, reachable);
@@ -314,6 +315,7 @@ impl SimRunPlan {
             steps: session.commands.len(),
             collisions: session.collisions,
             stop_reason,
+            steps_over_trail,
             coverage,
         }
     }

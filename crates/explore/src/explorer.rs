@@ -311,6 +311,8 @@ pub struct Explorer {
     trail: Trail,
     /// Planning over the trail, because nothing was reachable without it.
     on_trail: bool,
+    /// Commands issued while planning over the trail.
+    steps_over_trail: u64,
 }
 
 impl Explorer {
@@ -338,6 +340,7 @@ impl Explorer {
             guarded_steps: 0,
             trail: Trail::new(),
             on_trail: false,
+            steps_over_trail: 0,
         }
     }
 
@@ -473,6 +476,11 @@ impl Explorer {
         self.on_trail
     }
 
+    /// Commands issued so far while planning over the trail.
+    pub fn steps_over_trail(&self) -> u64 {
+        self.steps_over_trail
+    }
+
     /// Node expansions of the current D* Lite planner: `(total, last search or repair)`.
     pub fn planner_expansions(&self) -> Option<(u64, u64)> {
         self.planner.as_ref().map(|p| (p.expansions_total(), p.expansions_last()))
@@ -480,6 +488,7 @@ impl Explorer {
 
     fn emit(&mut self, cmd: MotionCommand) -> ExploreDecision {
         self.steps += 1;
+        self.steps_over_trail += u64::from(self.on_trail);
         self.steps_since_search += 1;
         ExploreDecision::Move(cmd)
     }

@@ -97,6 +97,7 @@ impl Driver {
                 let how = if operator.is_some() { "operator" } else { "open loop" };
                 format!("trajectory {next}/{} ({how})", commands.len())
             }
+            Driver::Explore(e) if e.is_on_trail() => "exploring (over its trail: nothing reachable without it)".into(),
             Driver::Explore(_) => "exploring".into(),
             Driver::Goal { goal_m, .. } => format!("going to ({:.2}, {:.2})", goal_m.0, goal_m.1),
         }
