@@ -7,9 +7,9 @@
 //!    cell first ([`nearest_traversable`]);
 //! 2. find the closest frontier by path ([`closest_frontier_weighted`]); if none can be reached,
 //!    turn on the spot up to `blocked_look_arounds` times (a sonar arc may close a door for one
-//!    search), then plan over the robot's own [`Trail`] as well (`plan_over_trail`: an arc that
-//!    stays closes the door the robot came through), and stop only when that reaches nothing
-//!    either;
+//!    search), then plan over the robot's own recent [`Trail`] as well (`trail_steps`: an arc
+//!    that stays closes the door the robot came through), and stop only when that reaches nothing
+//!    either (the same when the robot is trapped inside the inflation);
 //! 3. if the robot already stands within reach of it, turn on the spot so the sonars sweep it;
 //!    if its goal cell is next to the robot (`direct_walk_cells`), walk straight to it with the PID;
 //!    otherwise plan with [`DStarLite`], reusing the planner while the goal and the window stay the
@@ -86,13 +86,16 @@ pub struct ExploreConfig {
     /// through a gap in the mapped walls. A room behind a gap is larger; its frontiers still stop
     /// with `UnreachableFrontiersRemain`. 0 counts no pocket.
     pub max_pocket_cells: usize,
-    /// When no frontier can be reached even after looking around, plan with the cells the robot
-    /// has stood on in the last `trail_steps` commands traversable ([`Trail`]) until a frontier is
-    /// reachable without them again (default 1000; 0: never). Mapped walls across the trail are
-    /// sonar arcs across a door the robot walked through, or the map and the trail disagree by the
-    /// pose error, which is why only the recent trail counts; the front sonar looks ahead as the
-    /// robot walks. The stop reason is then decided on the grid with the trail, so a building
-    /// behind such an arc is not called explored.
+    /// When no frontier can be reached even after looking around, or the robot is trapped inside
+    /// the inflation, plan with the cells its estimated pose stood on during the last
+    /// `trail_steps` commands traversable ([`Trail`]; only since the estimate last jumped) until a
+    /// frontier is reachable without them again (default 1000; 0: never). Mapped walls across the
+    /// trail are sonar arcs across a door the robot walked through, or the map and the trail
+    /// disagree by the pose error, which is why only the recent trail counts. Steps over the trail
+    /// are not guarded (`guard_steps`: they cross mapped walls on purpose). When nothing can be
+    /// reached over the trail either, the stop reason is decided on the grid without it, so a
+    /// building behind an arc across a door the robot passed longer ago still counts as isolated
+    /// (a false "explored").
     pub trail_steps: u64,
     /// Step budget: after this many commands the explorer stops with `StepBudget` (default
     /// 100000).
@@ -272,8 +275,9 @@ enum Search {
     Command(MotionCommand),
     /// A goal was set aside; search again.
     Retry,
-    /// Nothing can be reached on this grid, but the trail may open a way (planning over it is
-    /// allowed and not yet in use).
+    /// Nothing can be reached on the grid without the trail, but the trail may open a way
+    /// (planning over it is allowed and was not tried in this search). [`Explorer::search`] handles
+    /// it; it never reaches [`Explorer::next_command`]'s loop.
     Blocked,
     /// Stop.
     Stop(StopReason),
@@ -313,6 +317,8 @@ pub struct Explorer {
     on_trail: bool,
     /// Commands issued while planning over the trail.
     steps_over_trail: u64,
+    /// The trail was tried in the current search.
+    trail_tried: bool,
 }
 
 impl Explorer {
@@ -341,6 +347,7 @@ impl Explorer {
             trail: Trail::new(),
             on_trail: false,
             steps_over_trail: 0,
+            trail_tried: false,
         }
     }
 
@@ -401,7 +408,8 @@ impl Explorer {
                     return self.emit(MotionCommand::new(0.0, 0.0, self.config.pid.max_turn_rad));
                 }
                 Search::Command(cmd) => return self.emit(cmd),
-                Search::Retry | Search::Blocked => {}
+                Search::Retry => {}
+                Search::Blocked => unreachable!("search() retries a blocked search over the trail"),
                 Search::Stop(reason) => return self.stop(reason),
             }
         }
@@ -460,7 +468,7 @@ impl Explorer {
         self.nav.as_ref()
     }
 
-    /// The inflated grid of the last search.
+    /// The inflated grid of the last search: with the recent trail traversable while on the trail.
     pub fn inflated(&self) -> Option<&InflatedGrid> {
         self.inflated.as_ref()
     }
@@ -594,8 +602,9 @@ impl Explorer {
     fn step_is_clear(&self, map: &OccupancyGrid, pose: &Pose2, cmd: &MotionCommand) -> bool {
         let c = &self.config;
         // An escape is planned afresh on the current map at every search and has to pass near
-        // obstacles to leave the inflation: guarding it would refuse the same path forever.
-        if !c.guard_steps || self.mode == Mode::Escape || (cmd.dx_m == 0.0 && cmd.dy_m == 0.0) {
+        // obstacles to leave the inflation: guarding it would refuse the same path forever. A walk
+        // over the trail crosses mapped walls on purpose.
+        if !c.guard_steps || self.mode == Mode::Escape || self.on_trail || (cmd.dx_m == 0.0 && cmd.dy_m == 0.0) {
             return true;
         }
         let geometry = *map.geometry();
@@ -653,38 +662,71 @@ impl Explorer {
         let reach_cells = c.frontier_reach_m / res;
         let factor = c.unknown_cost_factor;
         self.frontiers = self.frontiers_of(&nav, |cell| self.is_set_aside(cell, aside_cells));
+        self.trail_tried = false;
+        self.trail.forget_before((self.steps + 1).saturating_sub(self.config.trail_steps));
         if self.on_trail {
             let reachable_without = plain.is_traversable(robot)
                 && closest_frontier_weighted(&nav, &plain, &self.frontiers, robot, reach_cells, factor).is_ok();
-            self.on_trail = !reachable_without;
+            if reachable_without {
+                self.leave_trail();
+            }
         }
-        let with_trail = |explorer: &Self| {
-            let mut grid = plain.clone();
-            grid.mark_traversable(explorer.recent_trail());
-            grid
+        let (result, planned_on) = if self.on_trail {
+            self.search_over_trail(&nav, plain, robot, &geometry, reach_cells)
+        } else {
+            match self.search_on(&nav, &plain, &plain, robot, &geometry, reach_cells) {
+                Search::Blocked => {
+                    self.on_trail = true;
+                    // Costs over the trail are not comparable with those without it.
+                    self.target = None;
+                    self.search_over_trail(&nav, plain, robot, &geometry, reach_cells)
+                }
+                other => (other, plain),
+            }
         };
-
-        let mut planned_on = if self.on_trail { with_trail(self) } else { plain.clone() };
-        let mut result = self.search_on(&nav, &planned_on, &plain, robot, &geometry, reach_cells);
-        if matches!(result, Search::Blocked) {
-            self.on_trail = true;
-            planned_on = with_trail(self);
-            result = self.search_on(&nav, &planned_on, &plain, robot, &geometry, reach_cells);
-        }
         self.nav = Some(nav);
         self.inflated = Some(planned_on);
         result
     }
 
-    /// Whether a blocked search may be retried over the trail: allowed, not in use yet, and there
-    /// is one.
-    fn trail_may_help(&self) -> bool {
-        self.config.trail_steps > 0 && !self.on_trail && !self.trail.is_empty()
+    /// Searches with the recent trail traversable; when that reaches nothing either, leaves the
+    /// trail and returns the verdict of the grid without it (an escape, looking around, or why to
+    /// stop). Returns the result and the grid it was found on.
+    fn search_over_trail(
+        &mut self,
+        nav: &NavGrid,
+        plain: InflatedGrid,
+        robot: Cell,
+        geometry: &slam_core::CellGeometry,
+        reach_cells: f64,
+    ) -> (Search, InflatedGrid) {
+        self.trail_tried = true;
+        let mut grid = plain.clone();
+        grid.mark_traversable(self.recent_trail());
+        let result = self.search_on(nav, &grid, &plain, robot, geometry, reach_cells);
+        if !matches!(result, Search::Stop(_)) {
+            return (result, grid);
+        }
+        self.leave_trail();
+        (self.search_on(nav, &plain, &plain, robot, geometry, reach_cells), plain)
     }
 
-    /// The trail of the last `trail_steps` commands.
+    /// Stops planning over the trail; the goal's progress is counted afresh on the plain grid.
+    fn leave_trail(&mut self) {
+        self.on_trail = false;
+        self.target = None;
+    }
+
+    /// Whether a blocked search may be retried over the trail: allowed, and neither in use nor
+    /// tried already in this search.
+    fn trail_may_help(&self) -> bool {
+        self.config.trail_steps > 0 && !self.on_trail && !self.trail_tried
+    }
+
+    /// The cells stood on during the last `trail_steps` commands (the robot's cell now included),
+    /// since the estimate last jumped.
     fn recent_trail(&self) -> impl Iterator<Item = Cell> + '_ {
-        self.trail.recent(self.steps.saturating_sub(self.config.trail_steps))
+        self.trail.recent((self.steps + 1).saturating_sub(self.config.trail_steps))
     }
 
     /// Escapes from the inflation, or pursues the closest frontier, on the grid `inflated` (the

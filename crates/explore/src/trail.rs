@@ -10,9 +10,11 @@
 //! around a recent piece was drawn from about the same poses.
 //!
 //! Successive cells are joined 4-connected, so that the trail is a passable corridor for 8-connected
-//! moves that do not cut corners. A jump of the estimate by more than [`MAX_JOIN_CELLS`] cells (a
-//! resampling that moved the estimate) starts a new piece instead of drawing a line through cells
-//! the robot never stood on.
+//! moves that do not cut corners (a diagonal step adds one of the two cells it brushes, which the
+//! robot's footprint covered but its centre did not). A jump of the estimate by more than
+//! [`MAX_JOIN_CELLS`] cells (a resampling that moved the estimate) starts a new piece instead of
+//! drawing a line through cells the robot never stood on; the pieces before it are in the frame of
+//! the estimate before the correction, and [`Trail::recent`] leaves them out.
 
 use slam_core::Cell;
 use std::collections::HashMap;
@@ -25,6 +27,8 @@ pub const MAX_JOIN_CELLS: i32 = 2;
 pub struct Trail {
     last_step: HashMap<Cell, u64>,
     last: Option<Cell>,
+    /// The step of the first cell of the current piece (after the last jump).
+    piece_start: u64,
 }
 
 impl Trail {
@@ -35,8 +39,11 @@ impl Trail {
 
     /// Adds the robot's cell at `step`, joined to the previous one when they are close.
     pub fn record(&mut self, cell: Cell, step: u64) {
-        if let Some(mut at) = self.last.filter(|l| (l.ix - cell.ix).abs().max((l.iy - cell.iy).abs()) <= MAX_JOIN_CELLS)
-        {
+        let joined = self.last.filter(|l| (l.ix - cell.ix).abs().max((l.iy - cell.iy).abs()) <= MAX_JOIN_CELLS);
+        if self.last.is_some() && joined.is_none() {
+            self.piece_start = step;
+        }
+        if let Some(mut at) = joined {
             // Step along the axis with more to go, so consecutive cells share an edge.
             while at != cell {
                 let (dx, dy) = (cell.ix - at.ix, cell.iy - at.iy);
@@ -52,9 +59,16 @@ impl Trail {
         self.last = Some(cell);
     }
 
-    /// The cells stood on at step `since` or later, in no particular order.
+    /// The cells stood on at step `since` or later and since the last jump of the estimate, in no
+    /// particular order.
     pub fn recent(&self, since: u64) -> impl Iterator<Item = Cell> + '_ {
+        let since = since.max(self.piece_start);
         self.last_step.iter().filter(move |&(_, &s)| s >= since).map(|(&c, _)| c)
+    }
+
+    /// Forgets the cells last stood on before `step` (they no longer count as recent).
+    pub fn forget_before(&mut self, step: u64) {
+        self.last_step.retain(|_, s| *s >= step);
     }
 
     /// The last step at which the robot stood on `cell` (or passed it between two recorded cells).
@@ -108,14 +122,18 @@ mod tests {
     }
 
     #[test]
-    fn a_jump_of_the_estimate_is_not_joined() {
+    fn a_jump_of_the_estimate_starts_a_new_piece() {
         let mut t = Trail::new();
         t.record(c(0, 0), 1);
-        t.record(c(3, 0), 2);
-        assert_eq!(sorted(t.recent(0)), vec![c(0, 0), c(3, 0)]);
-        // The next short step joins to the new piece.
+        t.record(c(1, 0), 2);
         t.record(c(4, 0), 3);
+        // Not joined, and the piece before the jump is no longer recent.
         assert_eq!(t.len(), 3);
+        assert_eq!(t.last_step(c(2, 0)), None);
+        assert_eq!(sorted(t.recent(0)), vec![c(4, 0)]);
+        // The next short step joins to the new piece.
+        t.record(c(5, 0), 4);
+        assert_eq!(sorted(t.recent(0)), vec![c(4, 0), c(5, 0)]);
     }
 
     #[test]
@@ -134,8 +152,11 @@ mod tests {
         for (step, ix) in (0..6).enumerate() {
             t.record(c(ix, 0), step as u64 * 10);
         }
-        t.record(c(0, 0), 60); // back at the start: a long jump, not joined
-        assert_eq!(sorted(t.recent(40)), vec![c(0, 0), c(4, 0), c(5, 0)]);
+        t.record(c(5, 1), 60); // back next to the last cell: joined
+        assert_eq!(sorted(t.recent(40)), vec![c(4, 0), c(5, 0), c(5, 1)]);
         assert_eq!(t.recent(61).count(), 0);
+        t.forget_before(50);
+        assert_eq!(sorted(t.recent(0)), vec![c(5, 0), c(5, 1)]);
+        assert_eq!(t.len(), 2);
     }
 }

@@ -322,9 +322,9 @@ fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
         }
         map
     };
-    let run = |trail_steps: u64| {
+    let run = |trail_steps: u64, guard_steps: bool| {
         let pool = TilePool::new(64);
-        let mut explorer = Explorer::new(ExploreConfig { trail_steps, ..ExploreConfig::default() });
+        let mut explorer = Explorer::new(ExploreConfig { trail_steps, guard_steps, ..ExploreConfig::default() });
         // The robot walked east through the open door towards the unknown east end of the second
         // room (the poses are given; its commands on the way are not followed).
         let walk_map = mapped(&pool, true, 40);
@@ -332,7 +332,12 @@ fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
             let pose = Pose2::new(0.625 + 0.05 * f64::from(k), 0.6, 0.0);
             assert!(matches!(explorer.next_command(&walk_map, &pose), ExploreDecision::Move(_)));
         }
-        assert!(explorer.trail().last_step(Cell::new(23, 12)).is_some(), "the trail passes the door");
+        // (With `trail_steps = 0` no trail is kept.)
+        assert_eq!(
+            explorer.trail().last_step(Cell::new(23, 12)).is_some(),
+            trail_steps > 0,
+            "the trail passes the door"
+        );
         // Now the second room is mapped, the west strip of the first one is not, and the door is
         // closed by the arc.
         let mut map = mapped(&pool, false, i32::MAX);
@@ -350,22 +355,30 @@ fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
                     pose = next;
                     crossed_back |= pose.x_m < 1.1;
                 }
-                ExploreDecision::Stop(reason) => return (reason, map, crossed_back),
+                ExploreDecision::Stop(reason) => return (reason, map, crossed_back, explorer),
             }
             assert!(explorer.steps() < 3000, "no stop");
         }
     };
     let strip_state = |map: &OccupancyGrid| map.state(Cell::new(3, 12));
 
-    let (reason, map, crossed_back) = run(0);
+    let (reason, map, crossed_back, explorer) = run(0, false);
     assert!(matches!(reason, StopReason::Explored { isolated, .. } if isolated >= 1), "{reason:?}");
     assert!(!crossed_back);
     assert_eq!(strip_state(&map), slam_core::CellState::Unknown, "a false 'explored' without the trail");
+    assert_eq!(explorer.steps_over_trail(), 0);
 
-    let (reason, map, crossed_back) = run(ExploreConfig::default().trail_steps);
-    assert!(crossed_back, "the robot went back through the door: {reason:?}");
-    assert_eq!(strip_state(&map), slam_core::CellState::Free, "the west end is mapped");
-    assert!(matches!(reason, StopReason::Explored { .. }), "{reason:?}");
+    // The door was passed about 50 commands before the search is blocked, well within the
+    // default 1000 commands of recent trail.
+    // With the step guard too: steps over the trail are not guarded (they cross the arc).
+    for guard_steps in [false, true] {
+        let (reason, map, crossed_back, explorer) = run(ExploreConfig::default().trail_steps, guard_steps);
+        assert!(crossed_back, "the robot went back through the door: {reason:?}, guard {guard_steps}");
+        assert_eq!(strip_state(&map), slam_core::CellState::Free, "the west end is mapped");
+        assert!(matches!(reason, StopReason::Explored { .. }), "{reason:?}");
+        assert!(explorer.steps_over_trail() > 0);
+        assert!(!explorer.is_on_trail(), "back on the plain grid once the west end was reachable without the trail");
+    }
 }
 
 /// The step guard lets escapes pass ([`ExploreConfig::guard_steps`]): the robot stands inside the
@@ -409,4 +422,55 @@ fn the_step_guard_lets_an_escape_pass_a_narrowing() {
     }
     assert!(escaped, "still in the corridor at {pose:?} after {} steps", explorer.steps());
     assert_eq!(explorer.guarded_steps(), 0, "no escape step was refused");
+}
+
+/// Trapped: the robot's cell is walled in by mapped cells on all eight sides (arcs drawn around
+/// it). Without a trail it stops with `Trapped`; having walked in from the west, it walks out
+/// over its trail; and when nothing can be reached over the trail either (here: no frontier left
+/// at all) the stop is still `Trapped`, not "explored".
+#[test]
+fn a_trapped_robot_walks_out_over_its_trail_or_stops_trapped() {
+    let pool = TilePool::new(16);
+    // A walled room ix 0..=20, iy 0..=20; its east end (ix >= 16) unknown unless `all_mapped`.
+    let room = |all_mapped: bool, cage: bool| {
+        let mut map = OccupancyGrid::new(&GridConfig::default());
+        for iy in -1..=21 {
+            for ix in -1..=21 {
+                let c = Cell::new(ix, iy);
+                let wall = !(0..=20).contains(&ix) || !(0..=20).contains(&iy);
+                let caged = cage && c != Cell::new(10, 10) && (ix - 10).abs() <= 1 && (iy - 10).abs() <= 1;
+                if wall || caged {
+                    map.set_log_odds(c, 3.0, &pool);
+                } else if all_mapped || ix < 16 {
+                    map.set_log_odds(c, -2.0, &pool);
+                }
+            }
+        }
+        map
+    };
+    let inside = Pose2::new(0.525, 0.525, 0.0);
+    let walked_in = |trail_steps: u64| {
+        let mut explorer = Explorer::new(ExploreConfig { trail_steps, ..ExploreConfig::default() });
+        for k in 0..5 {
+            let pose = Pose2::new(0.275 + 0.05 * f64::from(k), 0.525, 0.0);
+            assert!(matches!(explorer.next_command(&room(false, false), &pose), ExploreDecision::Move(_)));
+        }
+        explorer
+    };
+
+    let mut explorer = walked_in(0);
+    assert_eq!(explorer.next_command(&room(false, true), &inside), ExploreDecision::Stop(StopReason::Trapped));
+
+    let mut explorer = walked_in(ExploreConfig::default().trail_steps);
+    let decision = explorer.next_command(&room(false, true), &inside);
+    assert!(matches!(decision, ExploreDecision::Move(_)), "{decision:?}");
+    assert!(explorer.is_on_trail());
+    assert!(
+        explorer.path().iter().any(|c| *c == Cell::new(9, 10)),
+        "out through the cage's west side: {:?}",
+        explorer.path()
+    );
+
+    let mut explorer = walked_in(ExploreConfig::default().trail_steps);
+    assert_eq!(explorer.next_command(&room(true, true), &inside), ExploreDecision::Stop(StopReason::Trapped));
 }
