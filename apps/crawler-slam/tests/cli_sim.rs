@@ -273,7 +273,8 @@ fn exploring_the_loop_stops_by_itself_without_collisions() {
     assert!(e["steps"].as_u64().unwrap() < 6000, "{e}");
     assert_eq!(e["collisions"], 0, "{e}");
     assert!(e["explored_fraction"].as_f64().unwrap() >= 0.8, "{e}");
-    assert!(e["steps_over_trail"].as_u64().unwrap() <= e["steps"].as_u64().unwrap(), "{e}");
+    // Reported, and a part of the commands (95 of 3666 at the commit that added it).
+    assert!(e["steps_over_trail"].as_u64().unwrap() < e["steps"].as_u64().unwrap(), "{e}");
     for &(k, lf, dr) in &running {
         assert!(lf < dr, "step {k}: running ATE {lf:.3} m, dead reckoning {dr:.3} m");
     }
