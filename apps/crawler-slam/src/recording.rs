@@ -67,6 +67,14 @@ impl SessionRecorder {
         Ok(())
     }
 
+    /// Records a change of the simulated world made after step `step` (see
+    /// [`Recorder::record_world_edit`]).
+    pub fn record_world_edit(&mut self, step: u64, edit: &crawler_io::WorldEdit) -> Result<()> {
+        self.recorder
+            .record_world_edit(step, edit)
+            .with_context(|| format!("recording a world edit to {}", self.path.display()))
+    }
+
     /// Writes the final map and paths and closes the file (also done, without the final map, if the
     /// recorder is dropped: on error or Ctrl-C nothing recorded is lost).
     pub fn finish(mut self, step: u64, first: Option<&FilterTrack>) -> Result<PathBuf> {

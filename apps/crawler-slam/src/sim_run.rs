@@ -182,6 +182,18 @@ impl SimRunPlan {
         }
     }
 
+    /// What a recording of this plan's run starts with: the source `sim:<world>`, the effective
+    /// configuration, the seed, the geometry and the start.
+    pub fn run_metadata(&self) -> RunMetadata {
+        RunMetadata {
+            source: format!("sim:{}", self.world_name),
+            config_toml: self.effective_config().to_toml(),
+            seed: self.seed,
+            geometry: self.geometry.clone(),
+            start_pose: self.start,
+        }
+    }
+
     /// Runs the plan in the current rayon context, calling `on_step` after every step, and
     /// evaluates it.
     pub fn run(
@@ -195,14 +207,7 @@ impl SimRunPlan {
         let mut session = Session::start(SimSource::new(crawler), &self.specs, self.seed)
             .with_context(|| format!("starting the run on {} (seed {})", self.world_name, self.seed))?;
         if let Some(path) = record {
-            let metadata = RunMetadata {
-                source: format!("sim:{}", self.world_name),
-                config_toml: self.effective_config().to_toml(),
-                seed: self.seed,
-                geometry: self.geometry.clone(),
-                start_pose: self.start,
-            };
-            session.record_into(SessionRecorder::create(path, &metadata, GRID_EVERY_STEPS)?)?;
+            session.record_into(SessionRecorder::create(path, &self.run_metadata(), GRID_EVERY_STEPS)?)?;
         }
         let mut exploration = None;
         match &self.drive {

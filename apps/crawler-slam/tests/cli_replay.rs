@@ -110,6 +110,24 @@ fn replay_in_the_viewer_writes_a_screenshot() {
     assert!(colours.len() > 50, "only {} colours", colours.len());
 }
 
+/// A run in the viewer is recorded like a headless one and replays.
+#[test]
+fn a_run_in_the_viewer_is_recorded() {
+    let Some(x) = Xvfb::start() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("gui.mcap");
+    let shot = dir.path().join("shot.png");
+    let mut cmd = bin();
+    cmd.env("DISPLAY", &x.display).args(["sim", "--filter", "likelihood-field:20", "--quit-after-steps", "15"]);
+    cmd.args(["--screenshot", shot.to_str().unwrap(), "--record", rec.to_str().unwrap()]);
+    let o = output_within(cmd, Duration::from_secs(240));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains(&format!("recorded {}", rec.display())), "{}", stderr(&o));
+    let o = bin().args(["replay", rec.to_str().unwrap(), "--headless"]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("| 15 steps |"), "{}", String::from_utf8_lossy(&o.stdout));
+}
+
 #[test]
 fn headless_replay_reproduces_the_recorded_report_and_is_the_fallback_without_a_display() {
     let dir = tempfile::tempdir().unwrap();

@@ -47,5 +47,8 @@ pub mod serve;
 pub use client::{ClientError, MoveReply, RemoteCrawler, Timeouts};
 pub use emulator::{EmulatedRobot, Emulator};
 pub use protocol::{ErrorCode, ParseError, Reply, Request, StatusReport, WireMotion};
-pub use record::{EstimateRecord, GridRecord, RecordError, Recorder, RecorderOptions, Replay, RunMetadata, StepRecord};
+pub use record::{
+    EstimateRecord, GridRecord, RecordError, Recorder, RecorderOptions, Replay, RunMetadata, StepRecord, WorldEdit,
+    WorldEditRecord,
+};
 pub use serve::{serve_pty, serve_tcp};

@@ -1,7 +1,7 @@
 //! MCAP recording: channels and schemas as the `mcap` library sees them, replay of the raw
 //! steps, files cut short at many offsets, and finishing on drop.
 
-use crawler_io::{EstimateRecord, GridRecord, Recorder, Replay, RunMetadata, StepRecord};
+use crawler_io::{EstimateRecord, GridRecord, Recorder, Replay, RunMetadata, StepRecord, WorldEdit, WorldEditRecord};
 use slam_core::{CrawlerGeometry, ImuReading, MotionCommand, Pose2, SonarReading};
 use std::collections::BTreeMap;
 
@@ -100,6 +100,7 @@ fn channels_and_schemas_as_the_mcap_library_sees_them() {
         ("/crawler/sonar", "crawler.Sonar"),
         ("/crawler/imu", "crawler.Imu"),
         ("/crawler/truth", "crawler.Truth"),
+        ("/world/edit", "crawler.WorldEdit"),
         ("/map", "foxglove.Grid"),
         ("/estimate", "foxglove.PoseInFrame"),
         ("/particles", "foxglove.PosesInFrame"),
@@ -222,4 +223,39 @@ fn garbage_is_an_error_not_a_panic() {
     std::fs::write(&path, b"this is not an mcap file at all").unwrap();
     assert!(Replay::open(&path).is_err());
     assert!(Replay::open(dir.path().join("missing.mcap")).is_err());
+}
+
+/// World edits come back in the order made, with their steps.
+#[test]
+fn world_edits_are_replayed_in_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let edits = vec![
+        WorldEditRecord { step: 3, edit: WorldEdit::Door { id: "west_room".into(), open: false } },
+        WorldEditRecord { step: 3, edit: WorldEdit::Obstacle { id: "box".into(), x_m: 1.25, y_m: -0.5 } },
+        WorldEditRecord { step: 7, edit: WorldEdit::Door { id: "west_room".into(), open: true } },
+    ];
+    let mut rec = Recorder::create(&path, &metadata()).unwrap();
+    for k in 0..10 {
+        rec.record_step(&step(k)).unwrap();
+        for e in edits.iter().filter(|e| e.step == k) {
+            rec.record_world_edit(e.step, &e.edit).unwrap();
+        }
+    }
+    rec.finish().unwrap();
+    let replay = Replay::open(&path).unwrap();
+    assert_eq!(replay.world_edits, edits);
+    // The message is plain JSON with the kind as a tag.
+    let bytes = std::fs::read(&path).unwrap();
+    let first = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .find(|m| m.channel.topic == "/world/edit")
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&first.data).unwrap();
+    assert_eq!(v, serde_json::json!({ "step": 3, "kind": "door", "id": "west_room", "open": false }));
+    // A recording without edits has none.
+    let plain = dir.path().join("plain.mcap");
+    record(&plain, 4);
+    assert!(Replay::open(&plain).unwrap().world_edits.is_empty());
 }

@@ -38,7 +38,10 @@ pub fn run(args: ReplayArgs) -> Result<()> {
     })?;
 
     let options = EvaluationOptions { position_only_truth: plan.position_only_truth };
-    let report = evaluate(&session, &plan.world_name, plan.world.as_ref(), plan.seed, &options);
+    // The maps are scored against the world as it was at the end (doors and obstacles the user
+    // changed during the run included).
+    let world = plan.world_after(session.commands.len());
+    let report = evaluate(&session, &plan.world_name, world.as_ref(), plan.seed, &options);
     print!("{}", report.table());
     if plan.replay.truncated {
         eprintln!("note: the recording was cut short; replayed its {} complete steps", session.commands.len());

@@ -48,16 +48,16 @@ pub fn run(args: SimArgs) -> Result<()> {
             Drive::Trajectory { open_loop: args.open_loop }
         },
     })?;
+    // Every run is archived under runs/ unless told otherwise (or recorded where it is told); a
+    // run in the viewer is recorded there too (its folder holds only the recording).
+    let archive = (!args.no_record && args.record.is_none()).then(|| new_run_dir(&plan.world_name));
+    let record = args.record.clone().or_else(|| archive.as_ref().map(|d| d.join("record.mcap")));
     if windowed {
-        return crate::gui::sim::run(plan, args.screenshot.clone(), args.quit_after_steps);
+        return crate::gui::sim::run(plan, args.screenshot.clone(), args.quit_after_steps, record);
     }
     if let Some(path) = &args.report {
         check_output_file(path)?;
     }
-
-    // Every run is archived under runs/ unless told otherwise (or recorded where it is told).
-    let archive = (!args.no_record && args.record.is_none()).then(|| new_run_dir(&plan.world_name));
-    let record = args.record.clone().or_else(|| archive.as_ref().map(|d| d.join("record.mcap")));
 
     let pool = rayon::ThreadPoolBuilder::new().build().context("starting the thread pool")?;
     // The run happens inside the pool so the filters' parallel loops never go through rayon's

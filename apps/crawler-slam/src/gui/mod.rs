@@ -39,6 +39,12 @@ pub trait FrameDriver {
     /// Runs one frame into the window's root `ui`; an error closes the window and is returned by
     /// [`run_window`].
     fn frame(&mut self, ui: &mut egui::Ui) -> Result<()>;
+
+    /// Called once when the window closes (after an error too): finish what must not be lost, such
+    /// as a recording. An error here is returned by [`run_window`] unless a frame failed first.
+    fn finish(&mut self) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// The eframe app around a driver: the first error closes the window.
@@ -55,6 +61,12 @@ impl<D: FrameDriver> eframe::App for Window<D> {
         if let Err(e) = self.driver.frame(ui) {
             *self.failure.borrow_mut() = Some(e);
             ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+    }
+
+    fn on_exit(&mut self) {
+        if let Err(e) = self.driver.finish() {
+            self.failure.borrow_mut().get_or_insert(e);
         }
     }
 }

@@ -8,7 +8,7 @@
 //! over frames within the frame's time budget so the window stays responsive; the run is paused
 //! while the user scrubs. The world panel shows the recorded truth (pose, path, sonar cones with the
 //! recorded readings) when the recording has it, over the world when it is at hand (see
-//! [`ReplayPlan`]); the map panel shows the selected filter's best map, particles and paths. The
+//! [`ReplayPlan`]; doors and obstacles as the user left them at each step); the map panel shows the selected filter's best map, particles and paths. The
 //! snapshot is marked as a replay, so the viewer offers no teleoperation, exploration, goals or
 //! world edits: none of them can change a recording.
 
@@ -25,9 +25,10 @@ use super::finish::Finish;
 use super::pacing::{FAST_FRAME_STEP_BUDGET, Pacer};
 use super::scene::{MapCache, filter_views, refresh_filters, sonar_views, world_image, world_view};
 use super::{FrameDriver, run_window};
-use crate::replay_plan::ReplayPlan;
+use crate::replay_plan::{ReplayPlan, edits_up_to, world_with_edits};
 use crate::replay_timeline::ReplayTimeline;
 use crate::session::CrawlerSource;
+use crawler_io::WorldEditRecord;
 
 /// Opens the viewer on a replay and runs until the window is closed, or, with `quit_after_steps`,
 /// until that many steps (at most the recording's) are replayed; then saves `screenshot`, if given,
@@ -40,8 +41,13 @@ pub fn run(plan: ReplayPlan, screenshot: Option<PathBuf>, quit_after_steps: Opti
 /// The replay in the viewer: the timeline, what is drawn, and the run state.
 pub struct ReplayApp {
     timeline: ReplayTimeline,
-    /// The true world and its image, when at hand.
+    /// The true world at the current step and its image, when at hand.
     world: Option<(World, Arc<MapImage>)>,
+    /// The world at the start of the run, and the doors and obstacles changed during it.
+    start_world: Option<World>,
+    world_edits: Vec<WorldEditRecord>,
+    /// How many of `world_edits` the shown world has.
+    edits_shown: usize,
     /// Name of the recorded world or source, for the status line.
     source_name: String,
     position_only_truth: bool,
@@ -64,10 +70,11 @@ impl ReplayApp {
     pub fn new(plan: ReplayPlan, screenshot: Option<PathBuf>, quit_after_steps: Option<usize>) -> Result<Self> {
         let timeline = ReplayTimeline::new(&plan)?;
         let start = plan.replay.metadata.start_pose;
-        let world = plan.world.map(|w| {
+        let world = plan.world.clone().map(|w| {
             let image = Arc::new(world_image(&w));
             (w, image)
         });
+        let world_edits = plan.replay.world_edits.clone();
         let session = timeline.session();
         let snapshot = Snapshot {
             robot_radius_m: session.source.geometry().radius_m,
@@ -82,6 +89,9 @@ impl ReplayApp {
         let mut app = Self {
             timeline,
             world,
+            start_world: plan.world,
+            world_edits,
+            edits_shown: 0,
             source_name: plan.world_name,
             position_only_truth: plan.position_only_truth,
             start,
@@ -239,6 +249,15 @@ impl ReplayApp {
             Some(truth) => sonar_views(s.source.geometry(), &truth, &current.sonar),
             None => Vec::new(),
         };
+        let edits = edits_up_to(&self.world_edits, snap.step);
+        if edits != self.edits_shown
+            && let Some(start) = &self.start_world
+        {
+            let world = world_with_edits(start, &self.world_edits[..edits]);
+            let image = Arc::new(world_image(&world));
+            self.world = Some((world, image));
+            self.edits_shown = edits;
+        }
         snap.world = match &self.world {
             Some((world, image)) => world_view(world, image),
             None => WorldView::default(),

@@ -12,8 +12,13 @@
 //! and composed with the next measured step's command, so the filters see the whole motion (one
 //! prediction over both moves) together with the next measurement, as the seed's "move without
 //! measuring" did. The source ([`GuiSource`]) then executes only the new part of the move.
+//!
+//! The run is recorded like a headless one (unless `--no-record`): every measured step, and every
+//! door opened or closed and obstacle moved (`/world/edit`), so that a replay shows and scores
+//! against the world the crawler sensed. The recording is finished when the window closes.
 
 use anyhow::{Context, Result};
+use crawler_io::WorldEdit;
 use eframe::egui;
 use explore::pid::{HeadingPid, Steer};
 use explore::{ExploreConfig, ExploreDecision, Explorer};
@@ -28,8 +33,9 @@ use super::finish::Finish;
 use super::pacing::Pacer;
 use super::scene::{MapCache, filter_views, refresh_filters, shape_view, sonar_views, world_image, world_view};
 use super::{FrameDriver, run_window};
+use crate::recording::SessionRecorder;
 use crate::session::{CrawlerSource, Observation, Session};
-use crate::sim_run::{Drive, SimRunPlan};
+use crate::sim_run::{Drive, GRID_EVERY_STEPS, SimRunPlan};
 use crate::sim_source::SimSource;
 
 /// Largest correction the simulated operator adds to a planned step, metres (as in `sim_run`).
@@ -38,10 +44,16 @@ const OPERATOR_MAX_CORRECTION_M: f64 = 0.03;
 const OPERATOR_MAX_CORRECTION_RAD: f64 = 0.087;
 /// Opens the viewer on a prepared plan and runs until the window is closed, or, with
 /// `quit_after_steps`, until that many steps are done (then saves `screenshot`, if given, and
-/// closes). With `screenshot` alone the picture is taken when the plan's own drive is done.
-pub fn run(plan: SimRunPlan, screenshot: Option<PathBuf>, quit_after_steps: Option<usize>) -> Result<()> {
+/// closes). With `screenshot` alone the picture is taken when the plan's own drive is done. With
+/// `record` the run is recorded there (see the module doc).
+pub fn run(
+    plan: SimRunPlan,
+    screenshot: Option<PathBuf>,
+    quit_after_steps: Option<usize>,
+    record: Option<PathBuf>,
+) -> Result<()> {
     let title = format!("crawler-slam: {}", plan.world_name);
-    run_window(&title, SimApp::new(plan, screenshot, quit_after_steps)?)
+    run_window(&title, SimApp::new(plan, screenshot, quit_after_steps, record)?)
 }
 
 /// The simulator as a source that can be told the crawler already made part of a move (see the
@@ -129,12 +141,20 @@ struct SimApp {
 }
 
 impl SimApp {
-    fn new(plan: SimRunPlan, screenshot: Option<PathBuf>, quit_after_steps: Option<usize>) -> Result<Self> {
+    fn new(
+        plan: SimRunPlan,
+        screenshot: Option<PathBuf>,
+        quit_after_steps: Option<usize>,
+        record: Option<PathBuf>,
+    ) -> Result<Self> {
         let crawler =
             SimCrawler::new(plan.world.clone(), plan.geometry.clone(), plan.start, plan.crawler.clone(), plan.seed);
         let source = GuiSource { sim: SimSource::new(crawler), physical: None, pending_collided: false };
-        let session = Session::start(source, &plan.specs, plan.seed)
+        let mut session = Session::start(source, &plan.specs, plan.seed)
             .with_context(|| format!("starting the run on {} (seed {})", plan.world_name, plan.seed))?;
+        if let Some(path) = &record {
+            session.record_into(SessionRecorder::create(path, &plan.run_metadata(), GRID_EVERY_STEPS)?)?;
+        }
         let driver = match &plan.drive {
             Drive::Trajectory { open_loop } => trajectory_driver(&plan.trajectory, plan.start, plan.steps, *open_loop),
             Drive::Explore(config) => Driver::Explore(Box::new(explorer(config, &plan.geometry))),
@@ -352,35 +372,51 @@ impl SimApp {
                     Some(open) => {
                         self.crawler().world_mut().set_door_open(&id, !open)?;
                         self.snapshot.status = format!("door {id} {}", if open { "closed" } else { "opened" });
+                        self.record_world_edit(WorldEdit::Door { id, open: !open })?;
                     }
                     None => self.snapshot.status = format!("no door `{id}`"),
                 }
             }
-            UserEvent::MoveObstacle { id, x_m, y_m } => self.move_obstacle(&id, x_m, y_m),
+            UserEvent::MoveObstacle { id, x_m, y_m } => {
+                if self.move_obstacle(&id, x_m, y_m) {
+                    self.record_world_edit(WorldEdit::Obstacle { id, x_m, y_m })?;
+                }
+            }
             UserEvent::Seek(_) => self.snapshot.status = "this is a live simulation, not a replay".into(),
         }
         Ok(())
     }
 
-    /// Moves an obstacle unless it would land on the crawler.
-    fn move_obstacle(&mut self, id: &str, x_m: f64, y_m: f64) {
+    /// Records a change of the world after the current step, when the run is recorded.
+    fn record_world_edit(&mut self, edit: WorldEdit) -> Result<()> {
+        let step = self.session.commands.len() as u64;
+        match &mut self.session.recorder {
+            Some(recorder) => recorder.record_world_edit(step, &edit),
+            None => Ok(()),
+        }
+    }
+
+    /// Moves an obstacle unless it would land on the crawler; true if it moved.
+    fn move_obstacle(&mut self, id: &str, x_m: f64, y_m: f64) -> bool {
         let radius_m = self.plan.geometry.radius_m;
         let crawler = &mut self.session.source.sim.crawler;
         let pose = crawler.true_pose();
         let before = crawler.world().movable_obstacles().iter().find(|o| o.id == id).map(|o| o.shape);
         let world = crawler.world_mut();
-        self.snapshot.status = match before {
-            None => format!("no obstacle `{id}`"),
+        let (status, moved) = match before {
+            None => (format!("no obstacle `{id}`"), false),
             Some(before) => match world.move_obstacle(id, x_m, y_m) {
-                Err(e) => format!("cannot move obstacle {id}: {e}"),
+                Err(e) => (format!("cannot move obstacle {id}: {e}"), false),
                 Ok(()) if world.disk_collides(pose.x_m, pose.y_m, radius_m) => {
                     let [cx, cy] = shape_view(&before).center_m();
                     let _ = world.move_obstacle(id, cx, cy);
-                    format!("obstacle {id} would cover the crawler; left where it was")
+                    (format!("obstacle {id} would cover the crawler; left where it was"), false)
                 }
-                Ok(()) => format!("obstacle {id} moved to ({x_m:.2}, {y_m:.2})"),
+                Ok(()) => (format!("obstacle {id} moved to ({x_m:.2}, {y_m:.2})"), true),
             },
         };
+        self.snapshot.status = status;
+        moved
     }
 
     /// Runs the steps the speed asks for this frame, within the frame's time budget.
@@ -456,6 +492,13 @@ impl SimApp {
 }
 
 impl FrameDriver for SimApp {
+    fn finish(&mut self) -> Result<()> {
+        if let Some(path) = self.session.finish_recording()? {
+            eprintln!("recorded {}", path.display());
+        }
+        Ok(())
+    }
+
     fn frame(&mut self, ui: &mut egui::Ui) -> Result<()> {
         self.run_steps()?;
         self.refresh_snapshot();
@@ -490,6 +533,53 @@ fn explorer(config: &ExploreConfig, geometry: &CrawlerGeometry) -> Explorer {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim_run::{EMBEDDED_WORLD_NAME, PlanInputs};
+    use crawler_io::{Replay, WorldEditRecord};
+
+    /// A run in the viewer is recorded, door and obstacle edits included, each after the step it
+    /// was made at; an edit that did not happen (an obstacle that would cover the crawler) is not.
+    #[test]
+    fn the_viewer_records_its_run_and_the_world_edits() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("gui.mcap");
+        let filters = vec!["likelihood-field:20".to_string()];
+        let plan = SimRunPlan::prepare(PlanInputs {
+            world_name: EMBEDDED_WORLD_NAME.to_string(),
+            world: sim::default_world(),
+            start: None,
+            trajectory: None,
+            steps: Some(10),
+            seed: 3,
+            filters: &filters,
+            config: &crate::run_config::RunConfig::default(),
+            drive: Drive::Trajectory { open_loop: false },
+        })
+        .unwrap();
+        let mut app = SimApp::new(plan, None, None, Some(path.clone())).unwrap();
+        for _ in 0..3 {
+            assert!(app.advance().unwrap());
+        }
+        app.apply(UserEvent::ToggleDoor("west_room".into())).unwrap();
+        app.advance().unwrap();
+        app.advance().unwrap();
+        app.apply(UserEvent::MoveObstacle { id: "crate".into(), x_m: 10.25, y_m: 4.0 }).unwrap();
+        // Onto the crawler: refused, and not recorded.
+        let here = app.session.source.sim.crawler.true_pose();
+        app.apply(UserEvent::MoveObstacle { id: "crate".into(), x_m: here.x_m, y_m: here.y_m }).unwrap();
+        assert!(app.snapshot.status.contains("would cover the crawler"), "{}", app.snapshot.status);
+        app.advance().unwrap();
+        app.finish().unwrap();
+
+        let replay = Replay::open(&path).unwrap();
+        assert_eq!(replay.steps.len(), 7, "the scan before the first move and six steps");
+        assert_eq!(
+            replay.world_edits,
+            vec![
+                WorldEditRecord { step: 3, edit: WorldEdit::Door { id: "west_room".into(), open: false } },
+                WorldEditRecord { step: 5, edit: WorldEdit::Obstacle { id: "crate".into(), x_m: 10.25, y_m: 4.0 } },
+            ]
+        );
+    }
 
     #[test]
     fn composed_commands_equal_the_moves_in_sequence() {

@@ -9,6 +9,7 @@
 //! | `/crawler/sonar` | `crawler.Sonar` | [`Recorder::record_step`] |
 //! | `/crawler/imu` | `crawler.Imu` | [`Recorder::record_step`] |
 //! | `/crawler/truth` | `crawler.Truth` | [`Recorder::record_step`] (when the truth is known) |
+//! | `/world/edit` | `crawler.WorldEdit` | [`Recorder::record_world_edit`] (a door opened or closed, an obstacle moved, in a simulated world) |
 //! | `/sonar/cones` | `foxglove.SceneUpdate` | [`Recorder::record_step`] (frame `base_link`) |
 //! | `/estimate` | `foxglove.PoseInFrame` | [`Recorder::record_estimate`] (frame `map`) |
 //! | `/tf` | `foxglove.FrameTransform` | [`Recorder::record_estimate`]: `map -> odom -> base_link` |
@@ -28,6 +29,40 @@ mod replay;
 mod schemas;
 
 pub use replay::Replay;
+
+/// A change made to a simulated world during a run (from the viewer), recorded so that a replay
+/// shows and scores against the world the crawler sensed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum WorldEdit {
+    /// A door set open or closed.
+    Door {
+        /// The door's id in the world file.
+        id: String,
+        /// Open after the edit.
+        open: bool,
+    },
+    /// A movable obstacle moved so that its centre is at `(x_m, y_m)`.
+    Obstacle {
+        /// The obstacle's id in the world file.
+        id: String,
+        /// New centre x, metres (map frame).
+        x_m: f64,
+        /// New centre y, metres (map frame).
+        y_m: f64,
+    },
+}
+
+/// A [`WorldEdit`] and when it was made: after step `step`'s move and readings, before the next
+/// move (so the readings of step `step + 1` on see it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WorldEditRecord {
+    /// The step after which the edit was made.
+    pub step: u64,
+    /// What changed.
+    #[serde(flatten)]
+    pub edit: WorldEdit,
+}
 
 use mcap::records::Metadata;
 use mcap::{Compression, WriteOptions, Writer};
@@ -175,6 +210,7 @@ const TOPICS: &[(&str, &str)] = &[
     ("/crawler/sonar", "crawler.Sonar"),
     ("/crawler/imu", "crawler.Imu"),
     ("/crawler/truth", "crawler.Truth"),
+    ("/world/edit", "crawler.WorldEdit"),
     ("/sonar/cones", "foxglove.SceneUpdate"),
     ("/estimate", "foxglove.PoseInFrame"),
     ("/tf", "foxglove.FrameTransform"),
@@ -191,6 +227,7 @@ fn schema_data(name: &str) -> Vec<u8> {
         "crawler.Sonar" => schemas::sonar(),
         "crawler.Imu" => schemas::imu(),
         "crawler.Truth" => schemas::truth(),
+        "crawler.WorldEdit" => schemas::world_edit(),
         "foxglove.SceneUpdate" => schemas::scene_update(),
         "foxglove.PoseInFrame" => schemas::pose_in_frame(),
         "foxglove.FrameTransform" => schemas::frame_transform(),
@@ -429,6 +466,15 @@ impl Recorder {
             }));
         }
         json!({ "deletions": [], "entities": entities })
+    }
+
+    /// Records a change of the simulated world made after step `step` on `/world/edit`, and
+    /// flushes at once (edits are rare, and a replay needs every one).
+    pub fn record_world_edit(&mut self, step: u64, edit: &WorldEdit) -> Result<(), RecordError> {
+        let record = WorldEditRecord { step, edit: edit.clone() };
+        let value = serde_json::to_value(&record).unwrap_or_default();
+        self.write("/world/edit", step, &value)?;
+        self.flush()
     }
 
     /// Records an estimate: `/estimate`, the `map -> odom -> base_link` transforms on `/tf`

@@ -1,6 +1,6 @@
 //! Reading a recording back: the run's metadata and its raw steps, in order.
 
-use super::{RecordError, RunMetadata, StepRecord};
+use super::{RecordError, RunMetadata, StepRecord, WorldEditRecord};
 use mcap::read::{MessageStream, Options};
 use serde::Deserialize;
 use slam_core::{CrawlerGeometry, ImuReading, MotionCommand, Pose2, SonarReading};
@@ -16,6 +16,8 @@ pub struct Replay {
     pub step_period_s: f64,
     /// The steps in step order.
     pub steps: Vec<StepRecord>,
+    /// Changes made to the simulated world during the run, in the order made.
+    pub world_edits: Vec<WorldEditRecord>,
     /// True if the file ended early (no summary/footer, or a chunk cut short).
     pub truncated: bool,
     /// Warnings: why the file was read only up to its last complete chunk.
@@ -93,6 +95,7 @@ impl Replay {
         let mut config: Option<ConfigMsg> = None;
         let mut steps: BTreeMap<u64, StepRecord> = BTreeMap::new();
         let mut has_sonar: BTreeMap<u64, bool> = BTreeMap::new();
+        let mut world_edits = Vec::new();
         for (index, msg) in stream.enumerate() {
             let msg = match msg {
                 Ok(m) => m,
@@ -147,6 +150,9 @@ impl Replay {
                     let s = steps.entry(m.step).or_insert_with(|| StepRecord { step: m.step, ..StepRecord::default() });
                     s.truth = Some(Pose2::new(m.x_m, m.y_m, m.yaw_rad.unwrap_or(f64::NAN)));
                 }
+                "/world/edit" => {
+                    world_edits.push(serde_json::from_slice(data).map_err(|e| bad(e.to_string()))?);
+                }
                 _ => {} // Foxglove channels are for viewing only.
             }
         }
@@ -180,6 +186,7 @@ impl Replay {
                 start_pose: config.start_pose,
             },
             steps: steps.into_values().collect(),
+            world_edits,
             truncated,
             warnings,
         })

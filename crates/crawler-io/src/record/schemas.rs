@@ -363,6 +363,22 @@ pub fn truth() -> Vec<u8> {
     )
 }
 
+/// Schema of `/world/edit`.
+pub fn world_edit() -> Vec<u8> {
+    top(
+        "crawler.WorldEdit",
+        "A change of the simulated world, made after a step (before the next move)",
+        json!({
+            "step": int("The step after which the edit was made"),
+            "kind": { "type": "string", "enum": ["door", "obstacle"] },
+            "id": { "type": "string", "description": "The door's or obstacle's id in the world file" },
+            "open": { "type": "boolean", "description": "Door: open after the edit" },
+            "x_m": num("Obstacle: new centre x in metres"),
+            "y_m": num("Obstacle: new centre y in metres")
+        }),
+    )
+}
+
 /// Schema of `/run/config`.
 pub fn run_config() -> Vec<u8> {
     top(
