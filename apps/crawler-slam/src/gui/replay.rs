@@ -8,9 +8,10 @@
 //! over frames within the frame's time budget so the window stays responsive; the run is paused
 //! while the user scrubs. The world panel shows the recorded truth (pose, path, sonar cones with the
 //! recorded readings) when the recording has it, over the world when it is at hand (see
-//! [`ReplayPlan`]; doors and obstacles as the user left them at each step); the map panel shows the selected filter's best map, particles and paths. The
-//! snapshot is marked as a replay, so the viewer offers no teleoperation, exploration, goals or
-//! world edits: none of them can change a recording.
+//! [`ReplayPlan`]; doors and obstacles as the user left them at each step); the map panel shows
+//! the selected filter's best map, particles and paths. The snapshot is marked as a replay, so the
+//! viewer offers no teleoperation, exploration, goals or world edits: none of them can change a
+//! recording.
 
 use anyhow::Result;
 use eframe::egui;
