@@ -292,8 +292,9 @@ impl CellRun {
 /// The runs equal the per-cell test's ([`ConeCellTest::delta`]) exactly: an end that falls within
 /// `1e-3` cells of a cell centre is decided by the per-cell test itself, and every other centre is
 /// so far from the boundary (`1e-3` cells, against rounding errors of at most a few `1e-6` cells,
-/// the worst in a chord near tangency, where the square root amplifies them) that both agree; rows where an edge runs nearly along the row are left to the per-cell test. A property
-/// test compares the grids bit for bit.
+/// the worst in a chord near tangency, where the square root amplifies them) that both agree; rows
+/// where an edge runs nearly along the row are left to the per-cell test. A property test compares
+/// the grids bit for bit.
 struct ConeRows<'a> {
     test: &'a ConeCellTest,
     /// The wedge's edges as half-planes `a * dx >= b * dy`, one `(a, b)` per edge.
