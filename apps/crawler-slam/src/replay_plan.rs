@@ -53,14 +53,8 @@ impl ReplayPlan {
         let position_only_truth = replay.steps.iter().filter_map(|s| s.truth).any(|t| !t.yaw_rad.is_finite());
         let plan = Self { replay, specs, seed, world_name, world, position_only_truth };
         if let Some(world) = &plan.world {
-            let mut world = world.clone();
-            for e in &plan.replay.world_edits {
-                if let Err(err) = apply_world_edit(&mut world, &e.edit) {
-                    eprintln!(
-                        "warning: the world edit after step {} does not apply to {}: {err}",
-                        e.step, plan.world_name
-                    );
-                }
+            for (step, err) in apply_edits(&mut world.clone(), &plan.replay.world_edits) {
+                eprintln!("warning: the world edit after step {step} does not apply to {}: {err}", plan.world_name);
             }
         }
         Ok(plan)
@@ -84,18 +78,17 @@ pub fn edits_up_to(edits: &[WorldEditRecord], step: usize) -> usize {
 /// in the world) is skipped.
 pub fn world_with_edits(base: &World, edits: &[WorldEditRecord]) -> World {
     let mut world = base.clone();
-    for e in edits {
-        let _ = apply_world_edit(&mut world, &e.edit);
-    }
+    apply_edits(&mut world, edits);
     world
 }
 
-/// Applies a recorded edit to a world.
-fn apply_world_edit(world: &mut World, edit: &WorldEdit) -> Result<(), sim::SimError> {
-    match edit {
+/// Applies `edits` to `world` in order; returns the step and the error of each that does not apply.
+fn apply_edits(world: &mut World, edits: &[WorldEditRecord]) -> Vec<(u64, sim::SimError)> {
+    let apply = |world: &mut World, edit: &WorldEdit| match edit {
         WorldEdit::Door { id, open } => world.set_door_open(id, *open),
         WorldEdit::Obstacle { id, x_m, y_m } => world.move_obstacle(id, *x_m, *y_m),
-    }
+    };
+    edits.iter().filter_map(|e| apply(world, &e.edit).err().map(|err| (e.step, err))).collect()
 }
 
 #[cfg(test)]
@@ -157,6 +150,9 @@ mod tests {
         assert!((crate_x(&plan.world_after(100).unwrap()) - 10.1).abs() < 1e-9);
         assert_eq!(edits_up_to(&plan.replay.world_edits, 2), 0);
         assert_eq!(edits_up_to(&plan.replay.world_edits, 7), 3);
+        // The one that does not apply is reported (the plan warns about it when opened).
+        let failed = apply_edits(&mut default_world(), &plan.replay.world_edits);
+        assert_eq!(failed.iter().map(|(step, _)| *step).collect::<Vec<_>>(), vec![6]);
         // No world at hand: none after any step.
         let mut blind = plan_with(Vec::new());
         blind.world = None;
