@@ -6,10 +6,14 @@
 //! ([`DStarLite::update_cells`]): only vertices whose shortest distance to the goal changed are
 //! expanded again, instead of searching from scratch.
 //!
-//! Graph: one vertex per cell of a dense [`GridWindow`]; an edge between 8-neighbours costs 1
-//! (straight) or sqrt 2 (diagonal) when both cells are traversable, and a diagonal edge also needs
-//! both orthogonal cells it brushes to be traversable (no corner cutting); otherwise the edge costs
-//! infinity. The heuristic is the octile distance, which is consistent for these costs.
+//! Graph: one vertex per cell of a dense [`GridWindow`], each with a cost weight ([`CellCost`]:
+//! [`BLOCKED`], or 1 and up; [`DStarLite::new`] takes plain traversability, weight 1 everywhere).
+//! An edge between 8-neighbours costs its length, 1 (straight) or sqrt 2 (diagonal), times the
+//! mean weight of its two cells, when both are traversable, and a diagonal edge also needs both
+//! orthogonal cells it brushes to be traversable (no corner cutting); otherwise the edge costs
+//! infinity. Edges cost the same both ways, as the backward search needs. Weights above 1 let the
+//! explorer keep paths away from walls where there is room ([`crate::clearance`]). The heuristic is
+//! the octile distance, which is consistent for these costs since no weight is below 1.
 //!
 //! Costs are exact integers: a straight move costs [`UNIT`] = 10^9 and a diagonal
 //! [`DIAGONAL`] = round(sqrt 2 * 10^9). With floating-point costs, `km` and the heuristic pick up
@@ -39,6 +43,12 @@ pub const DIAGONAL: u64 = 1_414_213_562;
 /// An infinite cost (blocked edge, unreached vertex).
 const INF: u64 = u64::MAX;
 
+/// The weight of a cell in the planner: [`BLOCKED`] (not traversable), or the factor (1 and up) on
+/// the length of the moves into and out of it.
+pub type CellCost = u16;
+/// The weight of a cell the robot may not enter.
+pub const BLOCKED: CellCost = 0;
+
 /// A D* Lite priority: `[min(g, rhs) + h(s_start, s) + km; min(g, rhs)]`, compared
 /// lexicographically.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -48,7 +58,7 @@ struct Key(u64, u64);
 #[derive(Debug, Clone)]
 pub struct DStarLite {
     window: GridWindow,
-    traversable: Vec<bool>,
+    costs: Vec<CellCost>,
     g: Vec<u64>,
     rhs: Vec<u64>,
     queued: Vec<Option<Key>>,
@@ -91,18 +101,25 @@ impl std::fmt::Display for PlannerError {
 impl std::error::Error for PlannerError {}
 
 impl DStarLite {
-    /// A planner over `window` with row-major `traversable` cells, planning from `start` to `goal`;
-    /// runs the initial search.
+    /// A planner over `window` with row-major `traversable` cells (weight 1 each), planning from
+    /// `start` to `goal`; runs the initial search.
     pub fn new(window: GridWindow, traversable: Vec<bool>, start: Cell, goal: Cell) -> Result<Self, PlannerError> {
-        if traversable.len() != window.len() {
-            return Err(PlannerError::MaskSize { expected: window.len(), actual: traversable.len() });
+        let costs = traversable.iter().map(|&t| if t { 1 } else { BLOCKED }).collect();
+        Self::with_costs(window, costs, start, goal)
+    }
+
+    /// A planner over `window` with row-major cell weights ([`CellCost`]), planning from `start` to
+    /// `goal`; runs the initial search.
+    pub fn with_costs(window: GridWindow, costs: Vec<CellCost>, start: Cell, goal: Cell) -> Result<Self, PlannerError> {
+        if costs.len() != window.len() {
+            return Err(PlannerError::MaskSize { expected: window.len(), actual: costs.len() });
         }
         let s = window.index(start).ok_or(PlannerError::OutsideWindow(start))?;
         let t = window.index(goal).ok_or(PlannerError::OutsideWindow(goal))?;
         let n = window.len();
         let mut planner = Self {
             window,
-            traversable,
+            costs,
             g: vec![INF; n],
             rhs: vec![INF; n],
             queued: vec![None; n],
@@ -127,9 +144,9 @@ impl DStarLite {
         &self.window
     }
 
-    /// The traversability the planner currently assumes (row-major).
-    pub fn traversable(&self) -> &[bool] {
-        &self.traversable
+    /// The cell weights the planner currently assumes (row-major).
+    pub fn costs(&self) -> &[CellCost] {
+        &self.costs
     }
 
     /// The current start cell.
@@ -155,18 +172,25 @@ impl DStarLite {
         Ok(())
     }
 
-    /// Applies changed cells, `(cell, traversable)`, and repairs the plan incrementally. Cells
-    /// outside the window and entries that change nothing are ignored.
+    /// Applies changed cells, `(cell, traversable)` (weight 1 when traversable), and repairs the
+    /// plan incrementally. Cells outside the window and entries that change nothing are ignored.
     pub fn update_cells(&mut self, changes: &[(Cell, bool)]) {
+        let costs: Vec<(Cell, CellCost)> = changes.iter().map(|&(c, t)| (c, if t { 1 } else { BLOCKED })).collect();
+        self.update_costs(&costs);
+    }
+
+    /// Applies changed cell weights, `(cell, weight)`, and repairs the plan incrementally. Cells
+    /// outside the window and entries that change nothing are ignored.
+    pub fn update_costs(&mut self, changes: &[(Cell, CellCost)]) {
         let mut affected = Vec::new();
-        for &(cell, traversable) in changes {
+        for &(cell, cost) in changes {
             let Some(i) = self.window.index(cell) else {
                 continue;
             };
-            if self.traversable[i] == traversable {
+            if self.costs[i] == cost {
                 continue;
             }
-            self.traversable[i] = traversable;
+            self.costs[i] = cost;
             affected.push(i);
             affected.extend(MOVES.iter().filter_map(|&(dx, dy)| self.window.step(i, dx, dy)));
         }
@@ -182,9 +206,10 @@ impl DStarLite {
     }
 
     /// The cost of the shortest path from start to goal in cells (1 per straight move, sqrt 2 per
-    /// diagonal), or `None` when the goal cannot be reached.
+    /// diagonal, each times the mean weight of its two cells), or `None` when the goal cannot be
+    /// reached.
     pub fn path_cost(&self) -> Option<f64> {
-        if !self.traversable[self.start] || !self.traversable[self.goal] {
+        if self.costs[self.start] == BLOCKED || self.costs[self.goal] == BLOCKED {
             return None;
         }
         let c = self.rhs[self.start];
@@ -231,19 +256,21 @@ impl DStarLite {
     #[inline]
     fn edge(&self, u: usize, dx: i32, dy: i32) -> Option<(usize, u64)> {
         let v = self.window.step(u, dx, dy)?;
-        let t = &self.traversable;
-        let mut open = t[u] && t[v];
+        let c = &self.costs;
+        let mut open = c[u] != BLOCKED && c[v] != BLOCKED;
         let diagonal = dx != 0 && dy != 0;
         if diagonal && open {
             // Both corner cells exist because u and v do.
             let a = self.window.step(u, dx, 0).expect("corner inside");
             let b = self.window.step(u, 0, dy).expect("corner inside");
-            open = t[a] && t[b];
+            open = c[a] != BLOCKED && c[b] != BLOCKED;
         }
+        // Length times the mean weight: UNIT and DIAGONAL are even, so the halving is exact.
+        let weight_sum = u64::from(c[u]) + u64::from(c[v]);
         let cost = match (open, diagonal) {
             (false, _) => INF,
-            (true, false) => UNIT,
-            (true, true) => DIAGONAL,
+            (true, false) => UNIT / 2 * weight_sum,
+            (true, true) => DIAGONAL / 2 * weight_sum,
         };
         Some((v, cost))
     }

@@ -23,7 +23,8 @@
 //! reason is recorded ([`Explorer::set_aside`]). Every stop carries a [`StopReason`]; `Explored`
 //! means that no frontier is left in the robot's connected free space ([`connected_space`]).
 
-use crate::dstar_lite::DStarLite;
+use crate::clearance::clearance_costs;
+use crate::dstar_lite::{CellCost, DStarLite};
 use crate::frontier::{Adjacency, Frontier, detect_frontiers};
 use crate::grid_window::{STRAIGHT_COST, octile_distance};
 use crate::inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
@@ -114,6 +115,15 @@ pub struct ExploreConfig {
     /// snapshot of the last search, even after the front sonar has mapped the wall it runs into.
     /// Escapes from inside the inflation are not guarded (they are planned afresh at each search).
     pub guard_steps: bool,
+    /// Paths keep this far beyond the inflation from mapped walls where there is room, metres
+    /// (default 0.3; 0: shortest paths along the inflation): crossing a cell at the inflation's
+    /// edge costs `1 + clearance_weight` times a free cell's, falling linearly to 1 at this distance
+    /// ([`crate::clearance`]). Only the path to the chosen frontier is weighted; which frontier is
+    /// closest is still decided by path length.
+    pub clearance_m: f64,
+    /// The extra cost factor of a cell at the inflation's edge (default 4; 0 disables; at most
+    /// [`crate::clearance::MAX_EXTRA_WEIGHT`]).
+    pub clearance_weight: u16,
     /// Point-based navigation: step length, turn limit, tolerance and PID gains.
     pub pid: PidConfig,
 }
@@ -142,6 +152,8 @@ impl Default for ExploreConfig {
             nav_margin_cells: 2,
             plan_through_unknown: true,
             guard_steps: false,
+            clearance_m: 0.3,
+            clearance_weight: 4,
             pid: PidConfig::default(),
         }
     }
@@ -398,6 +410,17 @@ impl Explorer {
                         self.mode = Mode::LookAround;
                         self.steps_since_search = self.config.steps_per_plan;
                         return self.emit(MotionCommand::new(0.0, 0.0, self.config.pid.max_turn_rad));
+                    }
+                    // An escape must end inside the traversable cell, and the PID's tolerance is
+                    // as wide as a cell: the robot could stay in the inflated cell, escape to the
+                    // same neighbour and look around for ever (seen in the two-room test once
+                    // paths kept clear of walls). Step onto the cell's centre instead.
+                    if self.mode == Mode::Escape
+                        && let Some(&target) = self.path.last()
+                    {
+                        let (cx, cy) = map.geometry().center_of(target);
+                        let (dx, dy) = pose.inverse().transform_point(cx, cy);
+                        return self.emit(MotionCommand::new(dx, dy, 0.0));
                     }
                     // Already at the goal (within the PID's tolerance) but the frontier is still
                     // there: look around so the sonars sweep it, and let the next search count
@@ -830,21 +853,23 @@ impl Explorer {
         }
 
         let window = *inflated.window();
+        let clearance_cells = self.config.clearance_m / nav.resolution_m();
+        let costs = clearance_costs(nav, inflated, clearance_cells, self.config.clearance_weight);
         let reusable = self.planner.as_ref().is_some_and(|p| p.goal() == goal && *p.window() == window);
         if reusable {
             let planner = self.planner.as_mut().expect("checked");
-            let changes: Vec<(Cell, bool)> = planner
-                .traversable()
+            let changes: Vec<(Cell, CellCost)> = planner
+                .costs()
                 .iter()
-                .zip(inflated.traversable())
+                .zip(&costs)
                 .enumerate()
                 .filter(|(_, (old, new))| old != new)
                 .map(|(i, (_, new))| (window.cell_at(i), *new))
                 .collect();
-            planner.update_cells(&changes);
+            planner.update_costs(&changes);
             planner.update_start(robot).expect("the robot's cell is inside the window");
         } else {
-            self.planner = DStarLite::new(window, inflated.traversable().to_vec(), robot, goal).ok();
+            self.planner = DStarLite::with_costs(window, costs, robot, goal).ok();
         }
         match self.planner.as_ref().and_then(DStarLite::path) {
             Some(path) => {

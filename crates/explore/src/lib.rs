@@ -10,7 +10,8 @@
 //! - [`frontier`]: free cells next to unexplored cells, grouped into frontiers with a size and the
 //!   number of unexplored cells behind them;
 //! - [`region_growing`]: the closest frontier by path (Dijkstra-ordered region growing);
-//! - [`dstar_lite`]: D* Lite (Koenig and Likhachev 2002) with incremental repair;
+//! - [`clearance`]: cell weights that keep paths away from mapped walls where there is room;
+//! - [`dstar_lite`]: D* Lite (Koenig and Likhachev 2002) with incremental repair, on weighted cells;
 //! - [`pid`]: the seed's PID on the heading error and a waypoint follower;
 //! - [`trail`]: the cells the robot has stood on, a way through doors that sonar arcs closed;
 //! - [`explorer`]: the loop that ties them together, one command per call, and always says why it
@@ -45,6 +46,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod clearance;
 pub mod dstar_lite;
 pub mod explorer;
 pub mod frontier;
@@ -55,7 +57,8 @@ pub mod pid;
 pub mod region_growing;
 pub mod trail;
 
-pub use dstar_lite::{DStarLite, PlannerError};
+pub use clearance::clearance_costs;
+pub use dstar_lite::{BLOCKED, CellCost, DStarLite, PlannerError};
 pub use explorer::{
     ExploreConfig, ExploreDecision, Explorer, Mode, SetAside, SetAsideReason, StopReason, connected_space,
 };

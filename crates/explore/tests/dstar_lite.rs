@@ -1,8 +1,8 @@
 //! D* Lite against a plain Dijkstra from scratch: optimal on random grids, still optimal after
 //! random edits and start moves, `None` when the goal is walled off, and far fewer expansions for a
-//! small repair than for the first search.
+//! small repair than for the first search; the same on weighted cells.
 
-use explore::{DStarLite, GridWindow};
+use explore::{BLOCKED, CellCost, DStarLite, GridWindow};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use slam_core::Cell;
@@ -12,8 +12,29 @@ use std::f64::consts::SQRT_2;
 
 /// Dijkstra with f64 costs 1 / sqrt 2 over the same move rule (no corner cutting).
 fn dijkstra(window: &GridWindow, free: &[bool], start: Cell, goal: Cell) -> Option<f64> {
+    dijkstra_weighted(window, &weights_of(free), start, goal)
+}
+
+/// Weight 1 for free cells, blocked for the others.
+fn weights_of(free: &[bool]) -> Vec<CellCost> {
+    free.iter().map(|&f| if f { 1 } else { BLOCKED }).collect()
+}
+
+/// The move rule's passability of weighted cells.
+fn passable_of(costs: &[CellCost]) -> Vec<bool> {
+    costs.iter().map(|&c| c != BLOCKED).collect()
+}
+
+/// A move's cost: its length (1 or sqrt 2) times the mean weight of its two cells.
+fn move_cost(costs: &[CellCost], a: usize, b: usize, diagonal: bool) -> f64 {
+    (if diagonal { SQRT_2 } else { 1.0 }) * 0.5 * f64::from(costs[a] + costs[b])
+}
+
+/// Dijkstra from scratch with f64 move costs (`move_cost`) over the same move rule.
+fn dijkstra_weighted(window: &GridWindow, costs: &[CellCost], start: Cell, goal: Cell) -> Option<f64> {
     let s = window.index(start)?;
     let t = window.index(goal)?;
+    let free = passable_of(costs);
     if !free[s] || !free[t] {
         return None;
     }
@@ -27,8 +48,8 @@ fn dijkstra(window: &GridWindow, free: &[bool], start: Cell, goal: Cell) -> Opti
             return Some(dist[t]);
         }
         let du = dist[u];
-        for (n, diagonal) in window.moves(u, free) {
-            let nd = du + if diagonal { SQRT_2 } else { 1.0 };
+        for (n, diagonal) in window.moves(u, &free) {
+            let nd = du + move_cost(costs, u, n, diagonal);
             if nd < dist[n] - 1e-12 {
                 dist[n] = nd;
                 heap.push(Reverse(((nd * 1e9) as u64, n)));
@@ -41,17 +62,23 @@ fn dijkstra(window: &GridWindow, free: &[bool], start: Cell, goal: Cell) -> Opti
 /// Checks a path is connected, traversable, without corner cutting, from start to goal, and
 /// returns its cost.
 fn path_cost(window: &GridWindow, free: &[bool], path: &[Cell], start: Cell, goal: Cell) -> f64 {
+    weighted_path_cost(window, &weights_of(free), path, start, goal)
+}
+
+/// `path_cost` on weighted cells.
+fn weighted_path_cost(window: &GridWindow, costs: &[CellCost], path: &[Cell], start: Cell, goal: Cell) -> f64 {
     assert_eq!(path.first(), Some(&start));
     assert_eq!(path.last(), Some(&goal));
+    let free = passable_of(costs);
     let mut cost = 0.0;
     for pair in path.windows(2) {
         let a = window.index(pair[0]).unwrap();
         let b = window.index(pair[1]).unwrap();
         let step = window
-            .moves(a, free)
+            .moves(a, &free)
             .find(|(n, _)| *n == b)
             .unwrap_or_else(|| panic!("illegal move {:?} -> {:?}", pair[0], pair[1]));
-        cost += if step.1 { SQRT_2 } else { 1.0 };
+        cost += move_cost(costs, a, b, step.1);
     }
     cost
 }
@@ -253,4 +280,97 @@ fn small_edit_expands_far_fewer_nodes_than_the_first_search() {
         100.0 * sum_repair as f64 / sum_initial as f64
     );
     assert!((sum_repair as f64) < 0.3 * sum_initial as f64);
+}
+
+/// Random weights: a quarter blocked, the rest 1 (half of them) or 2..=9.
+fn random_weights(rng: &mut ChaCha8Rng, n: usize) -> Vec<CellCost> {
+    (0..n)
+        .map(|_| match rng.random_range(0..8) {
+            0 | 1 => BLOCKED,
+            2..=4 => 1,
+            _ => rng.random_range(2..10),
+        })
+        .collect()
+}
+
+fn assert_matches_weighted_dijkstra(planner: &DStarLite, window: &GridWindow, costs: &[CellCost], case: &str) {
+    let (start, goal) = (planner.start(), planner.goal());
+    let reference = dijkstra_weighted(window, costs, start, goal);
+    match (planner.path(), reference) {
+        (None, None) => assert_eq!(planner.path_cost(), None, "{case}"),
+        (Some(path), Some(best)) => {
+            let cost = weighted_path_cost(window, costs, &path, start, goal);
+            assert!((cost - best).abs() < 1e-6, "{case}: path cost {cost} vs Dijkstra {best}");
+            let reported = planner.path_cost().unwrap();
+            assert!((reported - best).abs() < 1e-6, "{case}: reported {reported}");
+        }
+        (p, r) => panic!("{case}: D* Lite path {p:?}, Dijkstra {r:?}"),
+    }
+}
+
+#[test]
+fn optimal_on_weighted_grids_through_weight_edits_and_start_moves() {
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let window = GridWindow::new(Cell::new(-3, 2), 25, 25);
+    let (mut reachable, mut detours) = (0, 0);
+    for case in 0..60 {
+        let mut costs = random_weights(&mut rng, window.len());
+        let pick = |rng: &mut ChaCha8Rng, costs: &[CellCost]| loop {
+            let i = rng.random_range(0..window.len());
+            if costs[i] != BLOCKED {
+                return window.cell_at(i);
+            }
+        };
+        let (start, goal) = (pick(&mut rng, &costs), pick(&mut rng, &costs));
+        let mut planner = DStarLite::with_costs(window, costs.clone(), start, goal).unwrap();
+        assert_matches_weighted_dijkstra(&planner, &window, &costs, &format!("{case} initial"));
+        // The weights must matter: the cheapest path is often longer than the shortest.
+        let free = passable_of(&costs);
+        if let (Some(path), Some(shortest)) = (planner.path(), dijkstra(&window, &free, start, goal)) {
+            reachable += 1;
+            detours += usize::from(path_cost(&window, &free, &path, start, goal) > shortest + 1e-6);
+        }
+        for round in 0..10 {
+            let next = match planner.path() {
+                Some(path) if path.len() > 1 => path[rng.random_range(1..path.len().min(4))],
+                _ => pick(&mut rng, &costs),
+            };
+            planner.update_start(next).unwrap();
+            assert_matches_weighted_dijkstra(&planner, &window, &costs, &format!("{case}/{round} move"));
+            // Reweigh a few cells, on the path half of the time (raise, lower, block, open).
+            let mut changes = Vec::new();
+            for _ in 0..rng.random_range(1..8) {
+                let i = match planner.path() {
+                    Some(path) if rng.random_bool(0.5) => window.index(path[rng.random_range(0..path.len())]).unwrap(),
+                    _ => rng.random_range(0..window.len()),
+                };
+                if window.cell_at(i) == planner.start() {
+                    continue;
+                }
+                costs[i] = if rng.random_bool(0.2) { BLOCKED } else { rng.random_range(1..10) };
+                changes.push((window.cell_at(i), costs[i]));
+            }
+            planner.update_costs(&changes);
+            assert_matches_weighted_dijkstra(&planner, &window, &costs, &format!("{case}/{round} edit"));
+        }
+    }
+    assert!(reachable > 20, "reachable {reachable}");
+    assert!(detours > 5, "the weights changed only {detours} of {reachable} paths");
+}
+
+#[test]
+fn a_costly_band_is_walked_around_when_a_detour_is_cheaper() {
+    // 9 x 5 cells, all weight 1 except a band of weight 9 across the direct line in row 2.
+    let window = GridWindow::new(Cell::new(0, 0), 9, 5);
+    let mut costs = vec![1; 45];
+    for iy in 1..4 {
+        costs[iy * 9 + 4] = 9;
+    }
+    let planner = DStarLite::with_costs(window, costs.clone(), Cell::new(0, 2), Cell::new(8, 2)).unwrap();
+    let path = planner.path().unwrap();
+    // Straight along row 2 costs 6 moves of 1 plus the two moves into and out of (4, 2) at the
+    // mean weight (1 + 9) / 2 = 5 each: 16. Around by row 0 or 4: four diagonals and four straight
+    // moves, all of weight 1: 4 + 4 sqrt 2 = 9.66, so the path leaves the band's cells.
+    assert!(path.iter().all(|c| !(c.ix == 4 && (1..4).contains(&c.iy))), "{path:?}");
+    assert_matches_weighted_dijkstra(&planner, &window, &costs, "band");
 }

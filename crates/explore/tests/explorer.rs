@@ -474,3 +474,68 @@ fn a_trapped_robot_walks_out_over_its_trail_or_stops_trapped() {
     let mut explorer = walked_in(ExploreConfig::default().trail_steps);
     assert_eq!(explorer.next_command(&room(true, true), &inside), ExploreDecision::Stop(StopReason::Trapped));
 }
+
+/// Clearance costs ([`explore::clearance`]): from the west room's south-west corner to the door,
+/// the shortest path runs along the south wall at the inflation's edge (3 cells from it); with the
+/// default clearance it leaves the wall at once and keeps 5 cells or more from every wall between
+/// its first and last few cells.
+#[test]
+fn the_planned_path_keeps_away_from_walls_where_there_is_room() {
+    let world = World::two_rooms(8);
+    let pool = TilePool::new(64);
+    let mut map = OccupancyGrid::new(&GridConfig::default());
+    for (x, y) in [(0.3, 0.6), (0.8, 0.3), (0.8, 0.9), (0.3, 0.2), (0.3, 1.0)] {
+        world.sense(&mut map, &pool, &Pose2::new(x, y, 0.0), 12);
+    }
+    let pose = Pose2::new(0.17, 0.17, 0.0);
+    // The distance in cells from a cell's centre to the nearest wall cell's centre.
+    let wall_distance = |c: &Cell| {
+        let mut best = f64::INFINITY;
+        for dy in -10..=10 {
+            for dx in -10..=10 {
+                if world.is_wall(Cell::new(c.ix + dx, c.iy + dy)) {
+                    best = best.min(f64::from(dx).hypot(f64::from(dy)));
+                }
+            }
+        }
+        best
+    };
+    let closest_approach = |clearance_m: f64| {
+        let mut explorer = Explorer::new(ExploreConfig { clearance_m, ..ExploreConfig::default() });
+        assert!(matches!(explorer.next_command(&map, &pose), ExploreDecision::Move(_)));
+        assert_eq!(explorer.mode(), explore::Mode::Planned);
+        let path = explorer.path().to_vec();
+        assert!(path.len() > 12, "{path:?}");
+        // The start lies in the corner and the goal by the door's jamb: only the middle counts.
+        path[4..path.len() - 4].iter().map(wall_distance).fold(f64::INFINITY, f64::min)
+    };
+    assert_eq!(closest_approach(0.0), 3.0, "the shortest path runs at the inflation's edge");
+    let with = closest_approach(ExploreConfig::default().clearance_m);
+    assert!(with >= 5.0, "with clearance the path keeps {with} cells from the walls");
+}
+/// The way out of the inflation ends in a traversable cell, not within the PID's tolerance of its
+/// centre: a robot in an inflated cell two cells from the south wall, 2.6 cm from the centre of the
+/// free cell above (the tolerance is 5 cm), steps onto that centre instead of looking around where
+/// it stands (before, it turned on the spot for ever: the next search found the same escape).
+#[test]
+fn an_escape_ends_inside_the_traversable_cell() {
+    let world = World::two_rooms(8);
+    let pool = TilePool::new(64);
+    let mut map = OccupancyGrid::new(&GridConfig::default());
+    for (x, y) in [(0.3, 0.6), (0.8, 0.3), (0.8, 0.9), (0.3, 0.2), (0.3, 1.0)] {
+        world.sense(&mut map, &pool, &Pose2::new(x, y, 0.0), 12);
+    }
+    // Cell (12, 2): 2 cells from the wall row 0, inside the 2.6-cell inflation; (12, 3) is not.
+    let mut pose = Pose2::new(0.625, 0.149, 0.0);
+    let mut explorer = Explorer::new(ExploreConfig::default());
+    let ExploreDecision::Move(cmd) = explorer.next_command(&map, &pose) else {
+        panic!("expected a move");
+    };
+    assert_eq!(explorer.mode(), explore::Mode::Escape);
+    assert_eq!(explorer.path().last(), Some(&Cell::new(12, 3)));
+    assert!(cmd.dyaw_rad == 0.0 && (cmd.dy_m - 0.026).abs() < 1e-9 && cmd.dx_m.abs() < 1e-9, "{cmd:?}");
+    pose = cmd.apply(&pose);
+    assert_eq!(map.geometry().cell_of(pose.x_m, pose.y_m), Cell::new(12, 3));
+    assert!(matches!(explorer.next_command(&map, &pose), ExploreDecision::Move(_)));
+    assert_ne!(explorer.mode(), explore::Mode::Escape);
+}
