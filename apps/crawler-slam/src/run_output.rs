@@ -8,28 +8,36 @@ use slam_core::{ImuReading, Pose2, SonarReading};
 use std::fmt::Write as _;
 use std::path::Path;
 
+use crate::report::RunReport;
 use crate::session::{CrawlerSource, Session};
-use crate::sim_run::{SimRunOutcome, SimRunPlan};
+use crate::sim_run::SimRunPlan;
 
-/// Writes `outcome`'s folder into `dir` (created if needed).
-pub fn write_run_folder(dir: &Path, plan: &SimRunPlan, outcome: &SimRunOutcome, plots: bool) -> Result<()> {
+/// Writes the folder of a run of `plan` into `dir` (created if needed): what `session` saw and
+/// estimated, and its evaluation `report`.
+pub fn write_run_folder<S: CrawlerSource>(
+    dir: &Path,
+    plan: &SimRunPlan,
+    session: &Session<S>,
+    report: &RunReport,
+    plots: bool,
+) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let write = |name: &str, bytes: &[u8]| {
         let path = dir.join(name);
         std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
     };
-    write("report.json", (serde_json::to_string_pretty(&outcome.report)? + "\n").as_bytes())?;
+    write("report.json", (serde_json::to_string_pretty(report)? + "\n").as_bytes())?;
     write("config.toml", plan.effective_config().to_toml().as_bytes())?;
-    write("trajectories.csv", trajectories_csv(&outcome.session).as_bytes())?;
-    write("readings.csv", readings_csv(&outcome.session).as_bytes())?;
-    for (i, track) in outcome.session.filters.iter().enumerate() {
+    write("trajectories.csv", trajectories_csv(session).as_bytes())?;
+    write("readings.csv", readings_csv(session).as_bytes())?;
+    for (i, track) in session.filters.iter().enumerate() {
         let stem = map_stem(i, &track.spec.name);
         let map = to_map_server(&track.filter.best_particle().map, &format!("{stem}.pgm"));
         write(&format!("{stem}.pgm"), &map.pgm)?;
         write(&format!("{stem}.yaml"), map.yaml.as_bytes())?;
     }
     if plots {
-        crate::run_plots::write_run_plots(dir, &outcome.session, &outcome.report)?;
+        crate::run_plots::write_run_plots(dir, session, report)?;
     }
     Ok(())
 }

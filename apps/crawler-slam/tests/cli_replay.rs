@@ -110,22 +110,40 @@ fn replay_in_the_viewer_writes_a_screenshot() {
     assert!(colours.len() > 50, "only {} colours", colours.len());
 }
 
-/// A run in the viewer is recorded like a headless one and replays.
+/// A run in the viewer is recorded like a headless one and replays, and writes its folder (`--out`)
+/// when the window closes, with the report the replay reproduces.
 #[test]
 fn a_run_in_the_viewer_is_recorded() {
     let Some(x) = Xvfb::start() else { return };
     let dir = tempfile::tempdir().unwrap();
     let rec = dir.path().join("gui.mcap");
     let shot = dir.path().join("shot.png");
+    let folder = dir.path().join("run");
     let mut cmd = bin();
     cmd.env("DISPLAY", &x.display).args(["sim", "--filter", "likelihood-field:20", "--quit-after-steps", "15"]);
     cmd.args(["--screenshot", shot.to_str().unwrap(), "--record", rec.to_str().unwrap()]);
+    cmd.args(["--out", folder.to_str().unwrap()]);
     let o = output_within(cmd, Duration::from_secs(240));
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains(&format!("recorded {}", rec.display())), "{}", stderr(&o));
-    let o = bin().args(["replay", rec.to_str().unwrap(), "--headless"]).output().unwrap();
+    for f in ["report.json", "trajectories.csv", "readings.csv", "config.toml", "trajectories.png"] {
+        assert!(folder.join(f).is_file(), "the viewer's run folder lacks {f}");
+    }
+    let replayed = dir.path().join("replayed.json");
+    let o = bin()
+        .args(["replay", rec.to_str().unwrap(), "--headless", "--report", replayed.to_str().unwrap()])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("| 15 steps |"), "{}", String::from_utf8_lossy(&o.stdout));
+    let read = |p: &Path| {
+        let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        for f in v["filters"].as_array_mut().unwrap() {
+            f.as_object_mut().unwrap().remove("ms_per_step");
+        }
+        v
+    };
+    assert_eq!(read(&folder.join("report.json")), read(&replayed));
 }
 
 #[test]

@@ -135,7 +135,7 @@ fn run_sweep(args: BatchRunArgs) -> Result<()> {
             .par_iter()
             .map(|(id, plan)| -> Result<Vec<SummaryRow>> {
                 let outcome = plan.run(&options, None, || progress.inc(1))?;
-                write_run_folder(&out.join("runs").join(id.folder()), plan, &outcome, plots)?;
+                write_run_folder(&out.join("runs").join(id.folder()), plan, &outcome.session, &outcome.report, plots)?;
                 Ok(SummaryRow::from_report(id.run, &id.world, &outcome.report))
             })
             .collect::<Result<_>>()

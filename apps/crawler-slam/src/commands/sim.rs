@@ -48,12 +48,13 @@ pub fn run(args: SimArgs) -> Result<()> {
             Drive::Trajectory { open_loop: args.open_loop }
         },
     })?;
-    // Every run is archived under runs/ unless told otherwise (or recorded where it is told); a
-    // run in the viewer is recorded there too (its folder holds only the recording).
+    // Every run is archived under runs/ unless told otherwise (or recorded where it is told), a
+    // run in the viewer too (its folder is written when the window closes).
     let archive = (!args.no_record && args.record.is_none()).then(|| new_run_dir(&plan.world_name));
     let record = args.record.clone().or_else(|| archive.as_ref().map(|d| d.join("record.mcap")));
     if windowed {
-        return crate::gui::sim::run(plan, args.screenshot.clone(), args.quit_after_steps, record);
+        let folders = args.out.iter().chain(archive.iter()).cloned().collect();
+        return crate::gui::sim::run(plan, args.screenshot.clone(), args.quit_after_steps, record, folders);
     }
     if let Some(path) = &args.report {
         check_output_file(path)?;
@@ -79,7 +80,7 @@ pub fn run(args: SimArgs) -> Result<()> {
         std::fs::write(path, json).with_context(|| format!("writing report {}", path.display()))?;
     }
     for dir in args.out.iter().chain(archive.iter()) {
-        write_run_folder(dir, &plan, &outcome, true)?;
+        write_run_folder(dir, &plan, &outcome.session, &outcome.report, true)?;
         eprintln!("wrote {}", dir.display());
     }
     if let Some(path) = &record {

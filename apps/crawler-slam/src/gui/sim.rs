@@ -33,7 +33,9 @@ use super::finish::Finish;
 use super::pacing::Pacer;
 use super::scene::{MapCache, filter_views, refresh_filters, shape_view, sonar_views, world_image, world_view};
 use super::{FrameDriver, run_window};
+use crate::evaluation::{EvaluationOptions, evaluate};
 use crate::recording::SessionRecorder;
+use crate::run_output::write_run_folder;
 use crate::session::{CrawlerSource, Observation, Session};
 use crate::sim_run::{Drive, GRID_EVERY_STEPS, SimRunPlan};
 use crate::sim_source::SimSource;
@@ -51,9 +53,10 @@ pub fn run(
     screenshot: Option<PathBuf>,
     quit_after_steps: Option<usize>,
     record: Option<PathBuf>,
+    folders: Vec<PathBuf>,
 ) -> Result<()> {
     let title = format!("crawler-slam: {}", plan.world_name);
-    run_window(&title, SimApp::new(plan, screenshot, quit_after_steps, record)?)
+    run_window(&title, SimApp::new(plan, screenshot, quit_after_steps, record, folders)?)
 }
 
 /// The simulator as a source that can be told the crawler already made part of a move (see the
@@ -138,6 +141,8 @@ struct SimApp {
     last_explorer: Option<Box<Explorer>>,
     maps: MapCache,
     finish: Finish,
+    /// Run folders (`--out`, the archive) written when the window closes, as a headless run's.
+    folders: Vec<PathBuf>,
 }
 
 impl SimApp {
@@ -146,6 +151,7 @@ impl SimApp {
         screenshot: Option<PathBuf>,
         quit_after_steps: Option<usize>,
         record: Option<PathBuf>,
+        folders: Vec<PathBuf>,
     ) -> Result<Self> {
         let crawler =
             SimCrawler::new(plan.world.clone(), plan.geometry.clone(), plan.start, plan.crawler.clone(), plan.seed);
@@ -187,6 +193,7 @@ impl SimApp {
             last_explorer: None,
             maps: MapCache::default(),
             finish: Finish::new(screenshot, quit_after_steps),
+            folders,
         })
     }
 
@@ -493,7 +500,21 @@ impl SimApp {
 
 impl FrameDriver for SimApp {
     fn finish(&mut self) -> Result<()> {
-        if let Some(path) = self.session.finish_recording()? {
+        // A recording that fails to finish must not cost the folders: its error comes last.
+        let recorded = self.session.finish_recording();
+        if !self.folders.is_empty() {
+            // Scored against the world as it is now, edits included, as a replay of the run is.
+            let world = self.session.source.sim.crawler.world();
+            let plan = &self.plan;
+            let report =
+                evaluate(&self.session, &plan.world_name, Some(world), plan.seed, &EvaluationOptions::default());
+            print!("{}", report.table());
+            for dir in std::mem::take(&mut self.folders) {
+                write_run_folder(&dir, plan, &self.session, &report, true)?;
+                eprintln!("wrote {}", dir.display());
+            }
+        }
+        if let Some(path) = recorded? {
             eprintln!("recorded {}", path.display());
         }
         Ok(())
@@ -555,7 +576,8 @@ mod tests {
             drive: Drive::Trajectory { open_loop: false },
         })
         .unwrap();
-        let mut app = SimApp::new(plan, None, None, Some(path.clone())).unwrap();
+        let folder = dir.path().join("run");
+        let mut app = SimApp::new(plan, None, None, Some(path.clone()), vec![folder.clone()]).unwrap();
         for _ in 0..3 {
             assert!(app.advance().unwrap());
         }
@@ -570,6 +592,14 @@ mod tests {
         app.advance().unwrap();
         app.finish().unwrap();
 
+        // The run's folder, as a headless run writes it.
+        let report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(folder.join("report.json")).unwrap()).unwrap();
+        assert_eq!(report["steps"], 6, "{report}");
+        assert!(report["filters"][0]["ate_rmse_m"].as_f64().is_some_and(f64::is_finite), "{report}");
+        for f in ["trajectories.csv", "readings.csv", "config.toml", "trajectories.png"] {
+            assert!(folder.join(f).is_file(), "the folder lacks {f}");
+        }
         let replay = Replay::open(&path).unwrap();
         assert_eq!(replay.steps.len(), 7, "the scan before the first move and six steps");
         assert_eq!(
