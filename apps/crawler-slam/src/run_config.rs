@@ -29,8 +29,14 @@ impl RunConfig {
         Self::parse(&text).with_context(|| format!("in config {}", path.display()))
     }
 
-    /// Parses config text.
+    /// Parses config text, and checks the exploration settings ([`ExploreConfig::validate`]).
     pub fn parse(text: &str) -> Result<Self> {
+        let config: Self = Self::parse_toml(text)?;
+        config.explore.validate().map_err(anyhow::Error::msg)?;
+        Ok(config)
+    }
+
+    fn parse_toml(text: &str) -> Result<Self> {
         toml::from_str(text).map_err(|e| {
             let at = e.span().map(|s| {
                 let line = text[..s.start].matches('\n').count() + 1;
@@ -57,6 +63,16 @@ mod tests {
         let msg = format!("{e:#}");
         assert!(msg.contains("line 4"), "{msg}");
         assert!(msg.contains("rayz"), "{msg}");
+    }
+
+    #[test]
+    fn exploration_settings_out_of_range_are_refused_by_name() {
+        for bad in ["clearance_m = inf", "clearance_m = -0.1", "clearance_m = 50.0", "robot_radius_m = nan"] {
+            let e = RunConfig::parse(&format!("[explore]\n{bad}\n")).unwrap_err();
+            let key = bad.split(' ').next().unwrap();
+            assert!(format!("{e:#}").contains(&format!("explore.{key}")), "{bad}: {e:#}");
+        }
+        assert_eq!(RunConfig::parse("[explore]\nclearance_m = 0.0\n").unwrap().explore.clearance_m, 0.0);
     }
 
     #[test]

@@ -41,10 +41,12 @@ impl SweepFile {
     /// Reads a sweep file; errors name the file, line and column.
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading sweep {}", path.display()))?;
-        toml::from_str(&text).map_err(|e| {
+        let sweep: Self = toml::from_str(&text).map_err(|e| {
             let at = e.span().map(|s| format!(":{}", text[..s.start].matches('\n').count() + 1)).unwrap_or_default();
             anyhow::anyhow!("{}{at}: {}", path.display(), e.message())
-        })
+        })?;
+        sweep.config.explore.validate().map_err(|e| anyhow::anyhow!("{}: [config] {e}", path.display()))?;
+        Ok(sweep)
     }
 
     /// The sweep as TOML.

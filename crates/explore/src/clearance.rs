@@ -11,7 +11,7 @@
 //! the middle.
 
 use crate::dstar_lite::{BLOCKED, CellCost};
-use crate::grid_window::disc_offsets;
+use crate::grid_window::GridWindow;
 use crate::inflation::InflatedGrid;
 use crate::nav_grid::{NavCell, NavGrid};
 
@@ -22,18 +22,18 @@ pub const MAX_EXTRA_WEIGHT: CellCost = 100;
 
 /// The planner's cell weights ([`crate::DStarLite::with_costs`]) for `inflated`: [`BLOCKED`] where
 /// it is not traversable; otherwise `1 + round(extra_weight * (1 - (d - r) / clearance_cells))`
-/// for a cell whose centre lies `d` cells (Euclidean, centre to centre) from the nearest occupied
-/// cell of `nav` with `r < d < r + clearance_cells` (`r` the inflation radius), and 1 farther away.
-/// Traversable cells within the inflation (the trail, [`InflatedGrid::mark_traversable`]) take the
-/// full weight. `clearance_cells <= 0` or `extra_weight == 0` gives weight 1 to every traversable
-/// cell. `extra_weight` is capped at [`MAX_EXTRA_WEIGHT`].
+/// for a cell whose centre lies `d` cells from the nearest occupied cell of `nav`
+/// ([`obstacle_distance`]) with `r < d < r + clearance_cells` (`r` the inflation radius), and 1
+/// farther away. Traversable cells within the inflation (the trail,
+/// [`InflatedGrid::mark_traversable`]) take the full weight. `clearance_cells` that is not a
+/// positive number, or `extra_weight == 0`, gives weight 1 to every traversable cell.
+/// `extra_weight` is capped at [`MAX_EXTRA_WEIGHT`].
 pub fn clearance_costs(
     nav: &NavGrid,
     inflated: &InflatedGrid,
     clearance_cells: f64,
     extra_weight: CellCost,
 ) -> Vec<CellCost> {
-    let window = *nav.window();
     let traversable = inflated.traversable();
     let mut costs: Vec<CellCost> = traversable.iter().map(|&t| if t { 1 } else { BLOCKED }).collect();
     let extra = f64::from(extra_weight.min(MAX_EXTRA_WEIGHT));
@@ -41,29 +41,70 @@ pub fn clearance_costs(
         return costs;
     }
     let r = inflated.radius_cells();
-    let reach = r + clearance_cells;
-    // Squared distance to the nearest occupied cell, for cells within `reach` of one.
-    let mut nearest_sq = vec![u32::MAX; window.len()];
-    let offsets: Vec<(i32, i32, u32)> =
-        disc_offsets(reach).into_iter().map(|(dx, dy)| (dx, dy, (dx * dx + dy * dy) as u32)).collect();
-    for (i, _) in nav.cells().iter().enumerate().filter(|(_, c)| **c == NavCell::Occupied) {
-        for &(dx, dy, d_sq) in &offsets {
-            if let Some(j) = window.step(i, dx, dy)
-                && d_sq < nearest_sq[j]
-            {
-                nearest_sq[j] = d_sq;
-            }
-        }
-    }
-    for (cost, &d_sq) in costs.iter_mut().zip(&nearest_sq) {
-        if *cost == BLOCKED || d_sq == u32::MAX {
+    let distance = obstacle_distance(nav);
+    for (cost, &d) in costs.iter_mut().zip(&distance) {
+        if *cost == BLOCKED {
             continue;
         }
-        let beyond = (f64::from(d_sq).sqrt() - r).max(0.0);
+        let beyond = (f64::from(d) - r).max(0.0);
         let share = (1.0 - beyond / clearance_cells).max(0.0);
         *cost = 1 + (extra * share).round() as CellCost;
     }
     costs
+}
+
+/// The distance in cells from each cell's centre to the nearest occupied cell's centre (row-major
+/// over `nav`'s window; infinite where no cell is occupied), by a two-pass chamfer transform with
+/// steps 1 and sqrt 2: exact along rows, columns and diagonals and at most 8 % above the Euclidean
+/// distance in between. Two sweeps over the window whatever the number of obstacles, where stamping
+/// a disc around every occupied cell cost up to 90 ms a search on the intel building.
+pub fn obstacle_distance(nav: &NavGrid) -> Vec<f32> {
+    let window: GridWindow = *nav.window();
+    let (w, h) = (window.width, window.height);
+    let mut d: Vec<f32> =
+        nav.cells().iter().map(|c| if *c == NavCell::Occupied { 0.0 } else { f32::INFINITY }).collect();
+    let diagonal = std::f32::consts::SQRT_2;
+    // Forward: from the west, south-west, south and south-east neighbours (rows already swept).
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            let mut best = d[i];
+            if x > 0 {
+                best = best.min(d[i - 1] + 1.0);
+            }
+            if y > 0 {
+                best = best.min(d[i - w] + 1.0);
+                if x > 0 {
+                    best = best.min(d[i - w - 1] + diagonal);
+                }
+                if x + 1 < w {
+                    best = best.min(d[i - w + 1] + diagonal);
+                }
+            }
+            d[i] = best;
+        }
+    }
+    // Backward: from the east, north-east, north and north-west neighbours.
+    for y in (0..h).rev() {
+        for x in (0..w).rev() {
+            let i = y * w + x;
+            let mut best = d[i];
+            if x + 1 < w {
+                best = best.min(d[i + 1] + 1.0);
+            }
+            if y + 1 < h {
+                best = best.min(d[i + w] + 1.0);
+                if x + 1 < w {
+                    best = best.min(d[i + w + 1] + diagonal);
+                }
+                if x > 0 {
+                    best = best.min(d[i + w - 1] + diagonal);
+                }
+            }
+            d[i] = best;
+        }
+    }
+    d
 }
 
 #[cfg(test)]
@@ -93,6 +134,41 @@ mod tests {
         let flat = clearance_costs(&nav, &inflated, 0.0, 30);
         assert_eq!(cost_at(&nav, &flat, 4, 2), 1);
         assert_eq!(cost_at(&nav, &flat, 4, 1), BLOCKED);
+    }
+
+    /// Random obstacles: the chamfer distance is never below the Euclidean distance to the nearest
+    /// occupied cell, at most 8.3 % above it, and exact along the axes.
+    #[test]
+    fn chamfer_distance_bounds_the_euclidean_distance() {
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 33) as u32
+        };
+        let window = GridWindow::new(Cell::new(-5, 3), 23, 17);
+        let occupied: Vec<bool> = (0..window.len()).map(|_| next() % 40 == 0).collect();
+        let nav = NavGrid::from_fn(window, 0.05, |c| {
+            if occupied[window.index(c).unwrap()] { NavCell::Occupied } else { NavCell::Free }
+        });
+        let d = obstacle_distance(&nav);
+        for (i, &got) in d.iter().enumerate() {
+            let c = window.cell_at(i);
+            let exact = (0..window.len())
+                .filter(|&j| occupied[j])
+                .map(|j| {
+                    let o = window.cell_at(j);
+                    f64::from(o.ix - c.ix).hypot(f64::from(o.iy - c.iy))
+                })
+                .fold(f64::INFINITY, f64::min);
+            let got = f64::from(got);
+            assert!(got >= exact - 1e-4 && got <= exact * 1.083 + 1e-4, "{c:?}: {got} vs {exact}");
+        }
+        // A single obstacle: exact along its row and column.
+        let one =
+            NavGrid::from_fn(window, 0.05, |c| if c == Cell::new(0, 10) { NavCell::Occupied } else { NavCell::Free });
+        let d = obstacle_distance(&one);
+        assert_eq!(d[window.index(Cell::new(7, 10)).unwrap()], 7.0);
+        assert_eq!(d[window.index(Cell::new(0, 3)).unwrap()], 7.0);
     }
 
     #[test]

@@ -19,8 +19,9 @@
 //! [`DIAGONAL`] = round(sqrt 2 * 10^9). With floating-point costs, `km` and the heuristic pick up
 //! rounding errors that break the ties D* Lite's termination test relies on (a queued vertex whose
 //! key equals the start's key up to 1e-14 ends the search early and leaves a stale path); with
-//! integers every comparison is exact. The rounding of sqrt 2 (below 5e-10 per diagonal) is far
-//! below the smallest cost difference between distinct paths on grids of practical size.
+//! integers every comparison is exact. The rounding of sqrt 2 (below 5e-10 per diagonal and unit
+//! of weight) is far below the smallest cost difference between distinct paths on grids of
+//! practical size, with weights up to the explorer's ([`crate::clearance::MAX_EXTRA_WEIGHT`] + 1).
 //!
 //! Deviations from the paper, both for simplicity and neither affecting the result:
 //! - When cells change, the right-hand side of every vertex whose outgoing edges changed (the
@@ -74,7 +75,7 @@ pub struct DStarLite {
 /// Why a planner could not be built.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PlannerError {
-    /// The traversability mask's length differs from the window's cell count.
+    /// The cell mask's (traversability or weights) length differs from the window's cell count.
     MaskSize {
         /// Cells in the window.
         expected: usize,
@@ -89,7 +90,7 @@ impl std::fmt::Display for PlannerError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             PlannerError::MaskSize { expected, actual } => {
-                write!(f, "traversability mask has {actual} cells, the window {expected}")
+                write!(f, "the cell mask has {actual} cells, the window {expected}")
             }
             PlannerError::OutsideWindow(c) => {
                 write!(f, "cell ({}, {}) lies outside the planning window", c.ix, c.iy)
@@ -109,7 +110,9 @@ impl DStarLite {
     }
 
     /// A planner over `window` with row-major cell weights ([`CellCost`]), planning from `start` to
-    /// `goal`; runs the initial search.
+    /// `goal`; runs the initial search. Costs add up in `u64` units of 10^9 per cell and saturate:
+    /// a path dearer than about 1.8e10 cells of weight 1 (weights of thousands over millions of
+    /// cells) counts as unreachable.
     pub fn with_costs(window: GridWindow, costs: Vec<CellCost>, start: Cell, goal: Cell) -> Result<Self, PlannerError> {
         if costs.len() != window.len() {
             return Err(PlannerError::MaskSize { expected: window.len(), actual: costs.len() });

@@ -159,6 +159,35 @@ impl Default for ExploreConfig {
     }
 }
 
+/// How far off the heading a cell centre may lie for [`Explorer`]'s last step of an escape to walk
+/// straight at it (0.2 rad: a step of at most a cell then ends within a fifth of a cell of it).
+const NUDGE_HEADING_RAD: f64 = 0.2;
+
+/// The largest `clearance_m` accepted (metres): more would weigh whole rooms and only slow the
+/// search.
+pub const MAX_CLEARANCE_M: f64 = 2.0;
+
+impl ExploreConfig {
+    /// Checks the settings that would otherwise hang or mislead the search; the message names the
+    /// key.
+    pub fn validate(&self) -> Result<(), String> {
+        let c = self.clearance_m;
+        if !(0.0..=MAX_CLEARANCE_M).contains(&c) {
+            return Err(format!("explore.clearance_m = {c}: must lie in 0..={MAX_CLEARANCE_M} metres"));
+        }
+        for (name, v) in [
+            ("explore.robot_radius_m", self.robot_radius_m),
+            ("explore.inflation_margin_m", self.inflation_margin_m),
+            ("explore.frontier_reach_m", self.frontier_reach_m),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{name} = {v}: must be a non-negative number of metres"));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// What the robot should do next.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ExploreDecision {
@@ -419,8 +448,7 @@ impl Explorer {
                         && let Some(&target) = self.path.last()
                     {
                         let (cx, cy) = map.geometry().center_of(target);
-                        let (dx, dy) = pose.inverse().transform_point(cx, cy);
-                        return self.emit(MotionCommand::new(dx, dy, 0.0));
+                        return self.emit(self.step_onto(pose, (cx, cy)));
                     }
                     // Already at the goal (within the PID's tolerance) but the frontier is still
                     // there: look around so the sonars sweep it, and let the next search count
@@ -438,6 +466,25 @@ impl Explorer {
         }
         let count = self.frontiers.len();
         self.stop(StopReason::NoProgress { count })
+    }
+
+    /// The command that puts the robot on `centre_m`, at most a PID step away: a sideways step when
+    /// the PID may walk omnidirectionally; otherwise a turn towards it until it lies within
+    /// [`NUDGE_HEADING_RAD`] of the heading, then a step straight ahead by its distance along the
+    /// heading (which ends `distance * sin(bearing)` beside it, inside its cell).
+    fn step_onto(&self, pose: &Pose2, centre_m: (f64, f64)) -> MotionCommand {
+        let pid = &self.config.pid;
+        let (dx, dy) = pose.inverse().transform_point(centre_m.0, centre_m.1);
+        let distance = dx.hypot(dy);
+        let scale = if distance > pid.step_m { pid.step_m / distance } else { 1.0 };
+        if pid.omnidirectional {
+            return MotionCommand::new(dx * scale, dy * scale, 0.0);
+        }
+        let bearing = dy.atan2(dx);
+        if bearing.abs() > NUDGE_HEADING_RAD {
+            return MotionCommand::new(0.0, 0.0, bearing.clamp(-pid.max_turn_rad, pid.max_turn_rad));
+        }
+        MotionCommand::new(dx * scale, 0.0, 0.0)
     }
 
     /// The frontiers found by the last search (set-aside cells excluded).

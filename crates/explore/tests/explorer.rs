@@ -515,8 +515,10 @@ fn the_planned_path_keeps_away_from_walls_where_there_is_room() {
 }
 /// The way out of the inflation ends in a traversable cell, not within the PID's tolerance of its
 /// centre: a robot in an inflated cell two cells from the south wall, 2.6 cm from the centre of the
-/// free cell above (the tolerance is 5 cm), steps onto that centre instead of looking around where
-/// it stands (before, it turned on the spot for ever: the next search found the same escape).
+/// free cell north of it (the tolerance is 5 cm), goes onto that centre instead of looking around
+/// where it stands (before, it turned on the spot for ever: the next search found the same escape).
+/// Walking forward only (the default), it turns to face the centre and steps; omnidirectional, it
+/// steps sideways at once.
 #[test]
 fn an_escape_ends_inside_the_traversable_cell() {
     let world = World::two_rooms(8);
@@ -526,16 +528,33 @@ fn an_escape_ends_inside_the_traversable_cell() {
         world.sense(&mut map, &pool, &Pose2::new(x, y, 0.0), 12);
     }
     // Cell (12, 2): 2 cells from the wall row 0, inside the 2.6-cell inflation; (12, 3) is not.
-    let mut pose = Pose2::new(0.625, 0.149, 0.0);
-    let mut explorer = Explorer::new(ExploreConfig::default());
-    let ExploreDecision::Move(cmd) = explorer.next_command(&map, &pose) else {
-        panic!("expected a move");
-    };
-    assert_eq!(explorer.mode(), explore::Mode::Escape);
-    assert_eq!(explorer.path().last(), Some(&Cell::new(12, 3)));
-    assert!(cmd.dyaw_rad == 0.0 && (cmd.dy_m - 0.026).abs() < 1e-9 && cmd.dx_m.abs() < 1e-9, "{cmd:?}");
-    pose = cmd.apply(&pose);
-    assert_eq!(map.geometry().cell_of(pose.x_m, pose.y_m), Cell::new(12, 3));
-    assert!(matches!(explorer.next_command(&map, &pose), ExploreDecision::Move(_)));
-    assert_ne!(explorer.mode(), explore::Mode::Escape);
+    let start = Pose2::new(0.625, 0.149, 0.0);
+    for omnidirectional in [false, true] {
+        let mut config = ExploreConfig::default();
+        config.pid.omnidirectional = omnidirectional;
+        let mut explorer = Explorer::new(config);
+        let mut pose = start;
+        let mut commands = Vec::new();
+        while map.geometry().cell_of(pose.x_m, pose.y_m) != Cell::new(12, 3) {
+            let ExploreDecision::Move(cmd) = explorer.next_command(&map, &pose) else {
+                panic!("expected a move");
+            };
+            assert_eq!(explorer.mode(), explore::Mode::Escape);
+            assert_eq!(explorer.path().last(), Some(&Cell::new(12, 3)));
+            commands.push(cmd);
+            assert!(commands.len() <= 8, "not in the cell after {commands:?}");
+            pose = cmd.apply(&pose);
+        }
+        if omnidirectional {
+            let [cmd] = commands[..] else { panic!("{commands:?}") };
+            assert!(cmd.dyaw_rad == 0.0 && (cmd.dy_m - 0.026).abs() < 1e-9 && cmd.dx_m.abs() < 1e-9, "{cmd:?}");
+        } else {
+            // Turns (the 15-degree limit) until facing north within 0.2 rad, then one step ahead.
+            let (last, turns) = commands.split_last().unwrap();
+            assert!(turns.iter().all(|c| c.dx_m == 0.0 && c.dy_m == 0.0 && c.dyaw_rad > 0.0), "{commands:?}");
+            assert!(last.dy_m == 0.0 && last.dyaw_rad == 0.0 && last.dx_m > 0.02, "{commands:?}");
+        }
+        assert!(matches!(explorer.next_command(&map, &pose), ExploreDecision::Move(_)));
+        assert_ne!(explorer.mode(), explore::Mode::Escape);
+    }
 }

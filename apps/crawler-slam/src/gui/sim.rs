@@ -500,8 +500,15 @@ impl SimApp {
 
 impl FrameDriver for SimApp {
     fn finish(&mut self) -> Result<()> {
-        // A recording that fails to finish must not cost the folders: its error comes last.
-        let recorded = self.session.finish_recording();
+        // Every output is attempted whatever fails before it (a recording that does not finish,
+        // an `--out` folder that cannot be written must not cost the archive); the errors are
+        // reported together at the end.
+        let mut errors = Vec::new();
+        match self.session.finish_recording() {
+            Ok(Some(path)) => eprintln!("recorded {}", path.display()),
+            Ok(None) => {}
+            Err(e) => errors.push(format!("{e:#}")),
+        }
         if !self.folders.is_empty() {
             // Scored against the world as it is now, edits included, as a replay of the run is.
             let world = self.session.source.sim.crawler.world();
@@ -510,14 +517,13 @@ impl FrameDriver for SimApp {
                 evaluate(&self.session, &plan.world_name, Some(world), plan.seed, &EvaluationOptions::default());
             print!("{}", report.table());
             for dir in std::mem::take(&mut self.folders) {
-                write_run_folder(&dir, plan, &self.session, &report, true)?;
-                eprintln!("wrote {}", dir.display());
+                match write_run_folder(&dir, plan, &self.session, &report, true) {
+                    Ok(()) => eprintln!("wrote {}", dir.display()),
+                    Err(e) => errors.push(format!("{e:#}")),
+                }
             }
         }
-        if let Some(path) = recorded? {
-            eprintln!("recorded {}", path.display());
-        }
-        Ok(())
+        if errors.is_empty() { Ok(()) } else { Err(anyhow::anyhow!(errors.join("; "))) }
     }
 
     fn frame(&mut self, ui: &mut egui::Ui) -> Result<()> {
@@ -577,7 +583,11 @@ mod tests {
         })
         .unwrap();
         let folder = dir.path().join("run");
-        let mut app = SimApp::new(plan, None, None, Some(path.clone()), vec![folder.clone()]).unwrap();
+        // A folder that cannot be written (a file is in the way) fails, after the others are done.
+        let blocked = dir.path().join("blocked");
+        std::fs::write(&blocked, "a file").unwrap();
+        let folders = vec![blocked.join("run"), folder.clone()];
+        let mut app = SimApp::new(plan, None, None, Some(path.clone()), folders).unwrap();
         for _ in 0..3 {
             assert!(app.advance().unwrap());
         }
@@ -590,7 +600,8 @@ mod tests {
         app.apply(UserEvent::MoveObstacle { id: "crate".into(), x_m: here.x_m, y_m: here.y_m }).unwrap();
         assert!(app.snapshot.status.contains("would cover the crawler"), "{}", app.snapshot.status);
         app.advance().unwrap();
-        app.finish().unwrap();
+        let e = app.finish().unwrap_err();
+        assert!(format!("{e:#}").contains("blocked"), "{e:#}");
 
         // The run's folder, as a headless run writes it.
         let report: serde_json::Value =
