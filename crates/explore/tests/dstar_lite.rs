@@ -97,18 +97,16 @@ fn random_free_cell(rng: &mut ChaCha8Rng, window: &GridWindow, free: &[bool]) ->
 }
 
 fn assert_matches_dijkstra(planner: &DStarLite, window: &GridWindow, free: &[bool], case: &str) {
-    let (start, goal) = (planner.start(), planner.goal());
-    let reference = dijkstra(window, free, start, goal);
-    match (planner.path(), reference) {
-        (None, None) => assert_eq!(planner.path_cost(), None, "{case}"),
-        (Some(path), Some(best)) => {
-            let cost = path_cost(window, free, &path, start, goal);
-            assert!((cost - best).abs() < 1e-6, "{case}: path cost {cost} vs Dijkstra {best}");
-            let reported = planner.path_cost().unwrap();
-            assert!((reported - best).abs() < 1e-6, "{case}: reported {reported}");
-        }
-        (p, r) => panic!("{case}: D* Lite path {p:?}, Dijkstra {r:?}"),
-    }
+    assert_matches_weighted_dijkstra(planner, window, &weights_of(free), case);
+}
+
+/// A cell to edit: on the current path half of the time, else anywhere; never the start's own.
+fn cell_to_edit(rng: &mut ChaCha8Rng, planner: &DStarLite, window: &GridWindow) -> Option<usize> {
+    let i = match planner.path() {
+        Some(path) if rng.random_bool(0.5) => window.index(path[rng.random_range(0..path.len())]).unwrap(),
+        _ => rng.random_range(0..window.len()),
+    };
+    (window.cell_at(i) != planner.start()).then_some(i)
 }
 
 #[test]
@@ -148,13 +146,7 @@ fn correct_after_random_edits_and_start_moves() {
             // Toggle a few random cells, sometimes on the path; keep the start's own cell.
             let mut changes = Vec::new();
             for _ in 0..rng.random_range(1..8) {
-                let i = match planner.path() {
-                    Some(path) if rng.random_bool(0.5) => window.index(path[rng.random_range(0..path.len())]).unwrap(),
-                    _ => rng.random_range(0..window.len()),
-                };
-                if window.cell_at(i) == planner.start() {
-                    continue;
-                }
+                let Some(i) = cell_to_edit(&mut rng, &planner, &window) else { continue };
                 free[i] = !free[i];
                 changes.push((window.cell_at(i), free[i]));
             }
@@ -340,13 +332,7 @@ fn optimal_on_weighted_grids_through_weight_edits_and_start_moves() {
             // Reweigh a few cells, on the path half of the time (raise, lower, block, open).
             let mut changes = Vec::new();
             for _ in 0..rng.random_range(1..8) {
-                let i = match planner.path() {
-                    Some(path) if rng.random_bool(0.5) => window.index(path[rng.random_range(0..path.len())]).unwrap(),
-                    _ => rng.random_range(0..window.len()),
-                };
-                if window.cell_at(i) == planner.start() {
-                    continue;
-                }
+                let Some(i) = cell_to_edit(&mut rng, &planner, &window) else { continue };
                 costs[i] = if rng.random_bool(0.2) { BLOCKED } else { rng.random_range(1..10) };
                 changes.push((window.cell_at(i), costs[i]));
             }

@@ -475,18 +475,24 @@ fn a_trapped_robot_walks_out_over_its_trail_or_stops_trapped() {
     assert_eq!(explorer.next_command(&room(true, true), &inside), ExploreDecision::Stop(StopReason::Trapped));
 }
 
-/// Clearance costs ([`explore::clearance`]): from the west room's south-west corner to the door,
-/// the shortest path runs along the south wall at the inflation's edge (3 cells from it); with the
-/// default clearance it leaves the wall at once and keeps 5 cells or more from every wall between
-/// its first and last few cells.
-#[test]
-fn the_planned_path_keeps_away_from_walls_where_there_is_room() {
+/// The two-room world with the west room mapped from five poses inside it.
+fn west_room_mapped() -> (World, OccupancyGrid) {
     let world = World::two_rooms(8);
     let pool = TilePool::new(64);
     let mut map = OccupancyGrid::new(&GridConfig::default());
     for (x, y) in [(0.3, 0.6), (0.8, 0.3), (0.8, 0.9), (0.3, 0.2), (0.3, 1.0)] {
         world.sense(&mut map, &pool, &Pose2::new(x, y, 0.0), 12);
     }
+    (world, map)
+}
+
+/// Clearance costs ([`explore::clearance`]): from the west room's south-west corner to the door,
+/// the shortest path runs along the south wall at the inflation's edge (3 cells from it); with the
+/// default clearance it leaves the wall at once and keeps 5 cells or more from every wall between
+/// its first and last few cells.
+#[test]
+fn the_planned_path_keeps_away_from_walls_where_there_is_room() {
+    let (world, map) = west_room_mapped();
     let pose = Pose2::new(0.17, 0.17, 0.0);
     // The distance in cells from a cell's centre to the nearest wall cell's centre.
     let wall_distance = |c: &Cell| {
@@ -521,12 +527,7 @@ fn the_planned_path_keeps_away_from_walls_where_there_is_room() {
 /// steps sideways at once.
 #[test]
 fn an_escape_ends_inside_the_traversable_cell() {
-    let world = World::two_rooms(8);
-    let pool = TilePool::new(64);
-    let mut map = OccupancyGrid::new(&GridConfig::default());
-    for (x, y) in [(0.3, 0.6), (0.8, 0.3), (0.8, 0.9), (0.3, 0.2), (0.3, 1.0)] {
-        world.sense(&mut map, &pool, &Pose2::new(x, y, 0.0), 12);
-    }
+    let (_, map) = west_room_mapped();
     // Cell (12, 2): 2 cells from the wall row 0, inside the 2.6-cell inflation; (12, 3) is not.
     let start = Pose2::new(0.625, 0.149, 0.0);
     for omnidirectional in [false, true] {
