@@ -56,8 +56,9 @@ pub fn clearance_costs(
 /// The distance in cells from each cell's centre to the nearest occupied cell's centre (row-major
 /// over `nav`'s window; infinite where no cell is occupied), by a two-pass chamfer transform with
 /// steps 1 and sqrt 2: exact along rows, columns and diagonals and at most 8 % above the Euclidean
-/// distance in between. Two sweeps over the window whatever the number of obstacles, where stamping
-/// a disc around every occupied cell cost up to 90 ms a search on the intel building.
+/// distance in between. Two sweeps over the window whatever the number of obstacles; stamping a
+/// disc around every occupied cell (the first version) grew with their number, to 93 ms a search
+/// on an 812 x 773 grid (the intel building's size) with 275,000 occupied cells.
 pub fn obstacle_distance(nav: &NavGrid) -> Vec<f32> {
     let window: GridWindow = *nav.window();
     let (w, h) = (window.width, window.height);
