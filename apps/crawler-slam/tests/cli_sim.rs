@@ -269,11 +269,10 @@ fn explore_loop_seed_1() -> (serde_json::Value, Vec<(usize, f64, f64)>) {
 /// any change of one command changes the rest of the run, so a single seed says little; measured
 /// over 36 seeds in `docs/experiments.md`): every run stops by itself within the 6000-step
 /// budget, with the filter's ATE below dead reckoning's over the run and, running, at every step
-/// from the 1000th on (not earlier: seed 1's filter is up to 3.7 cm worse before step 700); at
-/// most 3 of the 8
-/// runs end on a collision (measured: 2, seeds 3 and 6; without the clearance costs 5 of the 8);
-/// and half of them map at least 65 % of the reachable free space (measured median 0.687, best
-/// 0.821).
+/// from the 1000th on (not earlier: seed 1's filter is up to 5.9 cm worse before step 454); at
+/// most 3 of the 8 runs end on a collision (measured: 1, seed 6; without the clearance costs 5 of
+/// the 8); and half of them map at least 75 % of the reachable free space (measured: the fifth of
+/// eight 0.798, best 0.900).
 #[test]
 fn exploring_the_loop_stops_by_itself_and_mostly_without_collisions() {
     let dir = tempfile::tempdir().unwrap();
@@ -320,15 +319,16 @@ fn exploring_the_loop_stops_by_itself_and_mostly_without_collisions() {
     }
     fractions.sort_by(f64::total_cmp);
     assert!(collided <= 3, "{collided} of 8 runs collided");
-    assert!(fractions[4] >= 0.65, "explored fractions {fractions:?}");
+    assert!(fractions[4] >= 0.75, "explored fractions {fractions:?}");
 }
 
 /// Issue 5's full check 1: `sim --explore --steps 6000 --seed 1` on the loop stops with
 /// `explored`, at least 90 % of the reachable free space mapped and no collision. It does not pass
-/// yet: the run stops at 0.788 with 29 frontiers it cannot reach (no seed of 36 reaches 0.9; the
-/// best 0.893) (`docs/experiments.md`).
+/// yet: the run stops "explored" after 3487 steps without a collision, but at 0.895, and its
+/// filter's running ATE is above dead reckoning's until step 454 (by up to 5.9 cm); one seed of 36,
+/// seed 4, reaches 0.900, stopping on unreachable frontiers (`docs/experiments.md`).
 #[test]
-#[ignore = "issue 5 check 1 is not met yet: seed 1 stops at 0.788 with unreachable frontiers"]
+#[ignore = "issue 5 check 1 is not met yet: seed 1 stops explored at 0.895 < 0.9"]
 fn issue_5_check_1_loop_is_explored_to_90_percent() {
     let (r, running) = explore_loop_seed_1();
     let e = &r["exploration"];

@@ -30,7 +30,7 @@ use crate::grid_window::{STRAIGHT_COST, octile_distance};
 use crate::inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
 use crate::nav_grid::NavGrid;
 use crate::pid::{PidConfig, Steer, WaypointFollower};
-use crate::region_growing::{NoFrontierReached, closest_frontier_weighted};
+use crate::region_growing::{NoFrontierReached, closest_frontier_costed, closest_frontier_weighted};
 use crate::trail::Trail;
 use serde::{Deserialize, Serialize};
 use slam_core::{Cell, MotionCommand, OccupancyGrid, Pose2};
@@ -837,7 +837,11 @@ impl Explorer {
         reach_cells: f64,
     ) -> Search {
         let factor = self.config.unknown_cost_factor;
-        let reach = match closest_frontier_weighted(nav, inflated, &self.frontiers, robot, reach_cells, factor) {
+        // The same weights for the closest frontier, its progress and the planned path.
+        let clearance_cells = self.config.clearance_m / nav.resolution_m();
+        let costs = clearance_costs(nav, inflated, clearance_cells, self.config.clearance_weight);
+        let reached = closest_frontier_costed(nav, inflated, &self.frontiers, robot, reach_cells, factor, Some(&costs));
+        let reach = match reached {
             Ok(reach) => reach,
             Err(NoFrontierReached::NoFrontiers) if self.readmit_set_aside() => return Search::Retry,
             Err(NoFrontierReached::NoFrontiers) => return Search::Stop(self.final_reason(nav, plain, robot, 0)),
@@ -900,8 +904,6 @@ impl Explorer {
         }
 
         let window = *inflated.window();
-        let clearance_cells = self.config.clearance_m / nav.resolution_m();
-        let costs = clearance_costs(nav, inflated, clearance_cells, self.config.clearance_weight);
         let reusable = self.planner.as_ref().is_some_and(|p| p.goal() == goal && *p.window() == window);
         if reusable {
             let planner = self.planner.as_mut().expect("checked");

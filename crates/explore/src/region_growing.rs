@@ -9,6 +9,7 @@
 //! (frontier cells often lie in a wall's inflation; the seed likewise expands the frontiers before
 //! the search).
 
+use crate::dstar_lite::CellCost;
 use crate::frontier::Frontier;
 use crate::grid_window::{DIAGONAL_COST, STRAIGHT_COST};
 use crate::inflation::InflatedGrid;
@@ -122,6 +123,21 @@ pub fn closest_frontier_weighted(
     reach_cells: f64,
     unknown_cost_factor: u32,
 ) -> Result<FrontierReach, NoFrontierReached> {
+    closest_frontier_costed(nav, inflated, frontiers, start, reach_cells, unknown_cost_factor, None)
+}
+
+/// [`closest_frontier_weighted`] where a move also costs the mean of its two cells' weights
+/// (`cell_weights`, row-major over the window, as the planner's: [`crate::clearance_costs`]), so
+/// that the closest frontier and the progress towards it are measured as the planned path is.
+pub fn closest_frontier_costed(
+    nav: &NavGrid,
+    inflated: &InflatedGrid,
+    frontiers: &[Frontier],
+    start: Cell,
+    reach_cells: f64,
+    unknown_cost_factor: u32,
+    cell_weights: Option<&[CellCost]>,
+) -> Result<FrontierReach, NoFrontierReached> {
     let unknown_cost_factor = unknown_cost_factor.max(1);
     if frontiers.is_empty() {
         return Err(NoFrontierReached::NoFrontiers);
@@ -148,7 +164,10 @@ pub fn closest_frontier_weighted(
         for (n, diagonal) in window.moves(u, passable) {
             let step = if diagonal { DIAGONAL_COST } else { STRAIGHT_COST };
             let factor = if nav.cells()[n] == NavCell::Unknown { unknown_cost_factor } else { 1 };
-            let nd = d + step * factor;
+            // Twice the mean weight, halved after the product (exact for even sums, and the step
+            // costs 10 / 14 keep it an integer).
+            let weight_sum = cell_weights.map_or(2, |w| u32::from(w[u]) + u32::from(w[n]));
+            let nd = d.saturating_add(step * factor * weight_sum / 2);
             if nd < dist[n] {
                 dist[n] = nd;
                 heap.push(Reverse((nd, n)));

@@ -266,7 +266,9 @@ fn a_wall_mapped_after_the_search_stops_the_stale_plan() {
     world.sense(&mut map, &pool, &pose, 12);
     let second_step = |guard_steps: bool| {
         let mut map = map.clone();
-        let mut explorer = Explorer::new(ExploreConfig { guard_steps, ..ExploreConfig::default() });
+        // Shortest paths (no clearance costs), so that the plan heads north, where the robot faces.
+        let config = ExploreConfig { guard_steps, clearance_m: 0.0, ..ExploreConfig::default() };
+        let mut explorer = Explorer::new(config);
         let ExploreDecision::Move(first) = explorer.next_command(&map, &pose) else {
             panic!("expected a move");
         };

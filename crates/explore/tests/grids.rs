@@ -5,8 +5,8 @@
 use explore::region_growing::goal_cells;
 use explore::{
     Adjacency, Frontier, GridWindow, InflatedGrid, NavCell, NavGrid, NoFrontierReached, closest_frontier,
-    closest_frontier_weighted, connected_space, detect_frontiers, inflation_radius_cells, nearest_traversable,
-    unexplored_regions,
+    closest_frontier_costed, closest_frontier_weighted, connected_space, detect_frontiers, inflation_radius_cells,
+    nearest_traversable, unexplored_regions,
 };
 use slam_core::Cell;
 use std::collections::BTreeSet;
@@ -177,6 +177,34 @@ fn region_growing_picks_the_closest_frontier_by_path_not_by_line() {
     let only_a = [frontiers[a].clone()];
     let reach = closest_frontier(&nav, &inflated, &only_a, robot, 0.0).unwrap();
     assert!(reach.path_cost > 100, "cost {}", reach.path_cost);
+}
+
+/// With cell weights the closest frontier is the one the planned path reaches cheapest: B, 70 by
+/// path length, costs more than A once the cells on the way to B weigh 5 (the path cost is then in
+/// the same units as the planner's).
+#[test]
+fn region_growing_with_weights_measures_cost_as_the_planner_does() {
+    let nav = wall_between();
+    let inflated = InflatedGrid::new(&nav, 0.0);
+    let frontiers = detect_frontiers(&nav, Adjacency::Four, 1, |_| false);
+    let robot = Cell::new(3, 8);
+    let a = frontiers.iter().position(|f| f.cells.iter().any(|c| c.ix >= 6)).unwrap();
+    let b = 1 - a;
+    let window = *nav.window();
+    let ones = vec![1; window.len()];
+    let plain = closest_frontier_costed(&nav, &inflated, &frontiers, robot, 0.0, 1, Some(&ones)).unwrap();
+    assert_eq!((plain.frontier, plain.path_cost), (b, 70), "weight 1 is plain path length");
+    // The cells below the robot, west of the wall (every way to B), weigh 5.
+    let mut heavy = ones.clone();
+    for iy in 1..8 {
+        for ix in 1..5 {
+            heavy[window.index(Cell::new(ix, iy)).unwrap()] = 5;
+        }
+    }
+    let weighted = closest_frontier_costed(&nav, &inflated, &frontiers, robot, 0.0, 1, Some(&heavy)).unwrap();
+    let to_a = closest_frontier(&nav, &inflated, &[frontiers[a].clone()], robot, 0.0).unwrap();
+    assert_eq!(weighted.frontier, a, "B now costs more than A's {} by path length", to_a.path_cost);
+    assert_eq!(weighted.path_cost, to_a.path_cost, "A's way avoids the heavy cells");
 }
 
 #[test]
