@@ -118,8 +118,8 @@ pub struct ExploreConfig {
     /// Paths keep this far beyond the inflation from mapped walls where there is room, metres
     /// (default 0.3; 0: shortest paths along the inflation): crossing a cell at the inflation's
     /// edge costs `1 + clearance_weight` times a free cell's, falling linearly to 1 at this distance
-    /// ([`crate::clearance`]). Only the path to the chosen frontier is weighted; which frontier is
-    /// closest is still decided by path length.
+    /// ([`crate::clearance`]). The same weights pick the closest frontier and measure the progress
+    /// towards it, so a goal reached by a detour around a tight spot is not taken for no progress.
     pub clearance_m: f64,
     /// The extra cost factor of a cell at the inflation's edge (default 4; 0 disables; at most
     /// [`crate::clearance::MAX_EXTRA_WEIGHT`]).
