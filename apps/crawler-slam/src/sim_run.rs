@@ -12,7 +12,7 @@ use crate::filter_spec::{FilterSpec, parse_filter_spec};
 use crate::recording::SessionRecorder;
 use crate::report::{ExplorationReport, RunReport};
 use crate::run_config::RunConfig;
-use crate::session::Session;
+use crate::session::{CrawlerSource, Session};
 use crate::sim_source::SimSource;
 use crawler_io::RunMetadata;
 use std::path::Path;
@@ -35,7 +35,7 @@ pub const DEFAULT_EXPLORE_STEPS: usize = 6000;
 pub const GRID_EVERY_STEPS: u64 = 20;
 
 /// Every how many steps the coverage curve of an exploration run is sampled.
-const COVERAGE_EVERY_STEPS: usize = 100;
+pub(crate) const COVERAGE_EVERY_STEPS: usize = 100;
 
 /// Who decides the next command.
 #[derive(Debug, Clone, PartialEq)]
@@ -253,7 +253,7 @@ impl SimRunPlan {
                     }
                 }
                 let reachable = reachable_free_points(&self.world, &self.start, self.geometry.radius_m);
-                exploration = Some(self.exploration_report(&session, stop, Vec::new(), &reachable, 0));
+                exploration = Some(exploration_report(&session, self.start, &reachable, stop, Vec::new(), 0));
             }
         }
         session.finish_recording()?;
@@ -295,34 +295,37 @@ impl SimRunPlan {
             }
         }
         let stop = stop.unwrap_or_else(|| format!("step budget: {} steps used up with frontiers left", self.steps));
-        Ok(self.exploration_report(session, stop, coverage, &reachable, explorer.steps_over_trail()))
+        Ok(exploration_report(session, self.start, &reachable, stop, coverage, explorer.steps_over_trail()))
     }
+}
 
-    fn exploration_report(
-        &self,
-        session: &Session<SimSource>,
-        stop_reason: String,
-        coverage: Vec<(usize, f64)>,
-        reachable: &[(f64, f64)],
-        steps_over_trail: u64,
-    ) -> ExplorationReport {
-        let explored_fraction =
-            crate::evaluation::free_fraction(&session.filters[0].filter.best_particle().map, reachable);
-        let mut previous = self.start;
-        let mut path_length_m = 0.0;
-        for p in session.observations.iter().filter_map(|o| o.truth) {
-            path_length_m += previous.distance_m(&p);
-            previous = p;
-        }
-        ExplorationReport {
-            explored_fraction,
-            path_length_m,
-            steps: session.commands.len(),
-            collisions: session.collisions,
-            stop_reason,
-            steps_over_trail,
-            coverage,
-        }
+/// The exploration section of a session's report: the first filter's best map against
+/// `reachable` (the true free space reachable from where the exploration started, see
+/// [`reachable_free_points`]), the length of the true path from the session's `start`, and the
+/// whole session's steps and collisions. Shared by headless runs and the viewer.
+pub(crate) fn exploration_report<S: CrawlerSource>(
+    session: &Session<S>,
+    start: Pose2,
+    reachable: &[(f64, f64)],
+    stop_reason: String,
+    coverage: Vec<(usize, f64)>,
+    steps_over_trail: u64,
+) -> ExplorationReport {
+    let explored_fraction = crate::evaluation::free_fraction(&session.filters[0].filter.best_particle().map, reachable);
+    let mut previous = start;
+    let mut path_length_m = 0.0;
+    for p in session.observations.iter().filter_map(|o| o.truth) {
+        path_length_m += previous.distance_m(&p);
+        previous = p;
+    }
+    ExplorationReport {
+        explored_fraction,
+        path_length_m,
+        steps: session.commands.len(),
+        collisions: session.collisions,
+        stop_reason,
+        steps_over_trail,
+        coverage,
     }
 }
 

@@ -33,11 +33,12 @@ use super::finish::Finish;
 use super::pacing::Pacer;
 use super::scene::{MapCache, filter_views, refresh_filters, shape_view, sonar_views, world_image, world_view};
 use super::{FrameDriver, run_window};
-use crate::evaluation::{EvaluationOptions, evaluate};
+use crate::evaluation::{EvaluationOptions, evaluate, free_fraction, reachable_free_points};
 use crate::recording::SessionRecorder;
+use crate::report::ExplorationReport;
 use crate::run_output::write_run_folder;
 use crate::session::{CrawlerSource, Observation, Session};
-use crate::sim_run::{Drive, GRID_EVERY_STEPS, SimRunPlan};
+use crate::sim_run::{COVERAGE_EVERY_STEPS, Drive, GRID_EVERY_STEPS, SimRunPlan, exploration_report};
 use crate::sim_source::SimSource;
 
 /// Largest correction the simulated operator adds to a planned step, metres (as in `sim_run`).
@@ -143,6 +144,25 @@ struct SimApp {
     finish: Finish,
     /// Run folders (`--out`, the archive) written when the window closes, as a headless run's.
     folders: Vec<PathBuf>,
+    /// The last exploration, for the report's `exploration` section.
+    exploration: Option<ExplorationLog>,
+}
+
+/// What the viewer keeps of an exploration for the report written when the window closes.
+struct ExplorationLog {
+    /// The true free space reachable from where the exploration started (the world as it was then).
+    reachable: Vec<(f64, f64)>,
+    /// `(step, explored_fraction)` every [`COVERAGE_EVERY_STEPS`] steps while exploring.
+    coverage: Vec<(usize, f64)>,
+    /// Why it stopped; `None` while it runs.
+    stop_reason: Option<String>,
+}
+
+impl ExplorationLog {
+    fn start(crawler: &SimCrawler) -> Self {
+        let reachable = reachable_free_points(crawler.world(), &crawler.true_pose(), crawler.geometry().radius_m);
+        Self { reachable, coverage: Vec::new(), stop_reason: None }
+    }
 }
 
 impl SimApp {
@@ -168,6 +188,8 @@ impl SimApp {
                 Driver::Goal { pid: HeadingPid::new(ExploreConfig::default().pid), goal_m: (*x_m, *y_m) }
             }
         };
+        let exploration =
+            matches!(plan.drive, Drive::Explore(_)).then(|| ExplorationLog::start(&session.source.sim.crawler));
         let world_image = Arc::new(world_image(&plan.world));
         let snapshot = Snapshot {
             running: true,
@@ -194,6 +216,7 @@ impl SimApp {
             maps: MapCache::default(),
             finish: Finish::new(screenshot, quit_after_steps),
             folders,
+            exploration,
         })
     }
 
@@ -220,6 +243,9 @@ impl SimApp {
                 ExploreDecision::Move(command) => Some(command),
                 ExploreDecision::Stop(reason) => {
                     self.snapshot.status = format!("exploration stopped: {reason}");
+                    if let Some(log) = &mut self.exploration {
+                        log.stop_reason = Some(reason.to_string());
+                    }
                     None
                 }
             },
@@ -259,8 +285,17 @@ impl SimApp {
             None => command,
         };
         let collided = self.session.step(odometry)?.collided;
-        if collided && let Driver::Explore(explorer) = &mut self.driver {
-            explorer.report_collision();
+        if let Driver::Explore(explorer) = &mut self.driver {
+            if collided {
+                explorer.report_collision();
+            }
+            let k = self.session.commands.len();
+            if let Some(log) = &mut self.exploration
+                && k.is_multiple_of(COVERAGE_EVERY_STEPS)
+            {
+                let map = &self.session.filters[0].filter.best_particle().map;
+                log.coverage.push((k, free_fraction(map, &log.reachable)));
+            }
         }
         self.record_step();
         Ok(())
@@ -356,6 +391,7 @@ impl SimApp {
                     _ => ExploreConfig::default(),
                 };
                 self.driver = Driver::Explore(Box::new(explorer(&config, &self.plan.geometry)));
+                self.exploration = Some(ExplorationLog::start(&self.session.source.sim.crawler));
                 self.snapshot.status = "exploring".into();
                 self.running = true;
             }
@@ -364,6 +400,9 @@ impl SimApp {
                     self.last_explorer = Some(explorer);
                     self.running = false;
                     self.snapshot.status = "exploration stopped by the user".into();
+                    if let Some(log) = &mut self.exploration {
+                        log.stop_reason = Some("stopped by the user".into());
+                    }
                 }
                 other => self.driver = other,
             },
@@ -487,6 +526,23 @@ impl SimApp {
         };
     }
 
+    /// The report's exploration section, when the run explored (the last exploration's).
+    fn exploration_report(&self) -> Option<ExplorationReport> {
+        let log = self.exploration.as_ref()?;
+        let explorer = match &self.driver {
+            Driver::Explore(explorer) => Some(explorer),
+            _ => self.last_explorer.as_ref(),
+        };
+        let steps = self.session.commands.len();
+        let stop_reason = log
+            .stop_reason
+            .clone()
+            .unwrap_or_else(|| format!("the viewer was closed while exploring, after {steps} steps"));
+        let over_trail = explorer.map_or(0, |e| e.steps_over_trail());
+        let start = self.plan.start;
+        Some(exploration_report(&self.session, start, &log.reachable, stop_reason, log.coverage.clone(), over_trail))
+    }
+
     /// Whether the run is over for `--quit-after-steps` and `--screenshot`: that many steps, or
     /// (with the screenshot alone) the plan's own drive done.
     fn done(&self) -> bool {
@@ -513,8 +569,9 @@ impl FrameDriver for SimApp {
             // Scored against the world as it is now, edits included, as a replay of the run is.
             let world = self.session.source.sim.crawler.world();
             let plan = &self.plan;
-            let report =
+            let mut report =
                 evaluate(&self.session, &plan.world_name, Some(world), plan.seed, &EvaluationOptions::default());
+            report.exploration = self.exploration_report();
             print!("{}", report.table());
             for dir in std::mem::take(&mut self.folders) {
                 match write_run_folder(&dir, plan, &self.session, &report, true) {
@@ -608,6 +665,7 @@ mod tests {
             serde_json::from_str(&std::fs::read_to_string(folder.join("report.json")).unwrap()).unwrap();
         assert_eq!(report["steps"], 6, "{report}");
         assert!(report["filters"][0]["ate_rmse_m"].as_f64().is_some_and(f64::is_finite), "{report}");
+        assert!(report.get("exploration").is_none(), "a trajectory run has no exploration section: {report}");
         for f in ["trajectories.csv", "readings.csv", "config.toml", "trajectories.png"] {
             assert!(folder.join(f).is_file(), "the folder lacks {f}");
         }
@@ -620,6 +678,67 @@ mod tests {
                 WorldEditRecord { step: 5, edit: WorldEdit::Obstacle { id: "crate".into(), x_m: 10.25, y_m: 4.0 } },
             ]
         );
+    }
+
+    fn explore_plan(steps: usize) -> SimRunPlan {
+        SimRunPlan::prepare(PlanInputs {
+            world_name: EMBEDDED_WORLD_NAME.to_string(),
+            world: sim::default_world(),
+            start: None,
+            trajectory: None,
+            steps: Some(steps),
+            seed: 2,
+            filters: &["likelihood-field:20".to_string()],
+            config: &crate::run_config::RunConfig::default(),
+            drive: Drive::Explore(ExploreConfig::default()),
+        })
+        .unwrap()
+    }
+
+    fn report_in(folder: &std::path::Path) -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(folder.join("report.json")).unwrap()).unwrap()
+    }
+
+    /// An exploration in the viewer reports its `exploration` section as a headless one does: the
+    /// explored fraction of the true free space reachable from the start, the coverage every 100
+    /// steps, and why it stopped (here: closed while exploring, or stopped by the user).
+    #[test]
+    fn an_exploration_in_the_viewer_reports_its_exploration_section() {
+        let dir = tempfile::tempdir().unwrap();
+        let folder = dir.path().join("run");
+        let plan = explore_plan(1000);
+        let (world, start, radius_m) = (plan.world.clone(), plan.start, plan.geometry.radius_m);
+        let mut app = SimApp::new(plan, None, None, None, vec![folder.clone()]).unwrap();
+        for _ in 0..230 {
+            assert!(app.advance().unwrap(), "the explorer stopped early: {}", app.snapshot.status);
+        }
+        let map = app.session.filters[0].filter.best_particle().map.clone();
+        let truth = app.session.source.sim.crawler.true_pose();
+        app.finish().unwrap();
+        let e = &report_in(&folder)["exploration"];
+        assert_eq!(e["steps"], 230, "{e}");
+        assert_eq!(e["stop_reason"], "the viewer was closed while exploring, after 230 steps", "{e}");
+        let expected = free_fraction(&map, &reachable_free_points(&world, &start, radius_m));
+        assert!(expected > 0.05, "the explorer mapped some of the world: {expected}");
+        assert_eq!(e["explored_fraction"].as_f64().unwrap(), expected, "{e}");
+        let coverage: Vec<(usize, f64)> = serde_json::from_value(e["coverage"].clone()).unwrap();
+        assert_eq!(coverage.iter().map(|c| c.0).collect::<Vec<_>>(), [100, 200], "{e}");
+        assert!(coverage[0].1 > 0.0 && coverage[0].1 <= coverage[1].1 + 0.05, "{e}");
+        let walked_m = e["path_length_m"].as_f64().unwrap();
+        assert!(walked_m >= start.distance_m(&truth) && walked_m < 230.0 * 0.1, "{e}");
+
+        // Stopped from the viewer's button after exploring from the menu.
+        let folder = dir.path().join("stopped");
+        let mut app = SimApp::new(explore_plan(1000), None, None, None, vec![folder.clone()]).unwrap();
+        app.apply(UserEvent::StopExploration).unwrap();
+        app.apply(UserEvent::StartExploration).unwrap();
+        for _ in 0..20 {
+            app.advance().unwrap();
+        }
+        app.apply(UserEvent::StopExploration).unwrap();
+        app.finish().unwrap();
+        let e = &report_in(&folder)["exploration"];
+        assert_eq!((&e["stop_reason"], &e["steps"]), (&"stopped by the user".into(), &20.into()), "{e}");
     }
 
     #[test]
