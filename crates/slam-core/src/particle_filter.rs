@@ -222,6 +222,10 @@ pub struct ParticleFilter {
     weights: Vec<f64>,
     cumulative: Vec<f64>,
     indices: Vec<usize>,
+    /// Per new particle: whether it is the first copy of its parent (it takes the parent's map).
+    first_copy: Vec<bool>,
+    /// Per old particle: whether a new particle took its map already (scratch of the resampling).
+    taken: Vec<bool>,
     pool: TilePool,
     motion: MotionModel,
     imu: ImuFusion,
@@ -249,6 +253,8 @@ impl Clone for ParticleFilter {
             weights: self.weights.clone(),
             cumulative: self.cumulative.clone(),
             indices: self.indices.clone(),
+            first_copy: self.first_copy.clone(),
+            taken: self.taken.clone(),
             pool: TilePool::new(self.pool.capacity()),
             motion: self.motion.clone(),
             imu: self.imu.clone(),
@@ -286,6 +292,8 @@ impl ParticleFilter {
             weights: vec![1.0 / n as f64; n],
             cumulative: Vec::with_capacity(n),
             indices: Vec::with_capacity(n),
+            first_copy: vec![false; n],
+            taken: vec![false; n],
             // Room for the tiles that resampling frees and copy-on-write needs right after.
             pool: TilePool::new(64 * n + 4096),
             config,
@@ -383,12 +391,30 @@ impl ParticleFilter {
         }
         let mut rng = stream_rng(self.seed, RESAMPLING_STREAM, self.step);
         resample(self.config.resampling.scheme, &self.weights, &mut self.cumulative, &mut self.indices, &mut rng);
+        // The first copy of each parent takes the parent's map; only the further copies share its
+        // tiles. Sharing costs a reference-count increment per tile now and, when the old
+        // generation lets go, a decrement, on counters that the copies of other particles
+        // share too (most tiles are common to all particles): with two threads the cores fight
+        // over those cache lines, and resampling was the part of the beam model's step that
+        // did not speed up with the second core (docs/performance.md). The maps are the same.
+        self.taken.fill(false);
+        for (first, &src) in self.first_copy.iter_mut().zip(&self.indices) {
+            *first = !std::mem::replace(&mut self.taken[src], true);
+        }
         let (old, pool, log_w) = (&self.particles, &self.pool, -(n as f64).ln());
-        self.spare.par_iter_mut().zip(self.indices.par_iter()).for_each(|(dst, &src)| {
+        let copies = self.spare.par_iter_mut().zip(self.indices.par_iter()).zip(self.first_copy.par_iter());
+        copies.for_each(|((dst, &src), &first)| {
             dst.pose = old[src].pose;
             dst.log_weight = log_w;
-            dst.map.assign_from(&old[src].map, pool);
+            if !first {
+                dst.map.assign_from(&old[src].map, pool);
+            }
         });
+        // Every further copy is made: the first copies can take their parents' maps (the spare
+        // maps they leave behind are empty).
+        for ((dst, &src), _) in self.spare.iter_mut().zip(&self.indices).zip(&self.first_copy).filter(|(_, f)| **f) {
+            std::mem::swap(&mut dst.map, &mut self.particles[src].map);
+        }
         std::mem::swap(&mut self.particles, &mut self.spare);
         // The old generation's maps let go of their tiles, so that the survivors' tiles are unique
         // again wherever no sibling shares them.
@@ -468,5 +494,79 @@ impl ParticleFilter {
         ptrs.sort_unstable();
         ptrs.dedup();
         (ptrs.len(), total)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Cell;
+    use crate::resampling::ResamplingScheme;
+
+    /// Every cell of `a` and `b` over both maps' written bounds, bit for bit.
+    fn same_cells(a: &OccupancyGrid, b: &OccupancyGrid) -> bool {
+        let (Some((a0, a1)), Some((b0, b1))) = (a.written_bounds(), b.written_bounds()) else {
+            return false;
+        };
+        let (x0, y0, x1, y1) = (a0.ix.min(b0.ix), a0.iy.min(b0.iy), a1.ix.max(b1.ix), a1.iy.max(b1.iy));
+        (y0..=y1).all(|iy| {
+            (x0..=x1).all(|ix| a.log_odds(Cell::new(ix, iy)).to_bits() == b.log_odds(Cell::new(ix, iy)).to_bits())
+        })
+    }
+
+    /// Resampling gives each new particle its parent's pose and map, cell for cell, whether it
+    /// took the parent's map (the first copy) or shares its tiles (the others); copies of one
+    /// parent share their tiles, and the old generation keeps no tile.
+    #[test]
+    fn resampling_gives_each_particle_its_parents_map() {
+        for scheme in [ResamplingScheme::LowVariance, ResamplingScheme::Multinomial] {
+            let mut config = FilterConfig { particles: 12, ..FilterConfig::default() };
+            config.resampling.scheme = scheme;
+            let mut f = ParticleFilter::new(config, CrawlerGeometry::default(), Pose2::new(0.0, 0.0, 0.0), 7).unwrap();
+            // Every particle gets a map of its own: the same readings from different poses.
+            for (i, p) in f.particles.iter_mut().enumerate() {
+                p.pose = Pose2::new(0.1 * i as f64, -0.05 * i as f64, 0.2 * i as f64);
+            }
+            f.update_maps(&[SonarReading::Echo { range_m: 1.2 }; 4]);
+            let parents: Vec<Particle> = f.particles.clone();
+            // Most of the weight on particles 2, 5 and 9: they are copied several times, most
+            // others not at all.
+            for (i, w) in f.weights.iter_mut().enumerate() {
+                *w = if [2, 5, 9].contains(&i) { 0.3 } else { 0.1 / 9.0 };
+            }
+            assert!(f.resample_if_needed(0.0));
+            let indices = f.indices.clone();
+            assert!(indices.iter().filter(|&&i| i == 2).count() >= 2, "{indices:?}");
+            assert!((0..12).any(|i| !indices.contains(&i)), "{indices:?}");
+            for (d, &src) in indices.iter().enumerate() {
+                let (new, parent) = (&f.particles[d], &parents[src]);
+                assert_eq!(new.pose, parent.pose, "particle {d} from {src}");
+                assert_eq!(new.log_weight, -(12f64).ln());
+                assert!(same_cells(&new.map, &parent.map), "particle {d}'s map is not its parent {src}'s");
+                // A cell the parent wrote: 0.5 m along its first sonar's axis, in the cone's free space.
+                let sensor = parent.pose.compose(&f.geometry.sonars[0].robot_from_sensor);
+                let (x_m, y_m) = (sensor.x_m + 0.5 * sensor.yaw_rad.cos(), sensor.y_m + 0.5 * sensor.yaw_rad.sin());
+                let cell = new.map.geometry().cell_of(x_m, y_m);
+                assert_ne!(new.map.log_odds(cell), 0.0);
+                for (e, _) in indices.iter().enumerate().filter(|&(e, &s)| s == src && e != d) {
+                    assert!(new.map.shares_tile_with(&f.particles[e].map, cell), "copies {d} and {e} of {src}");
+                }
+            }
+            assert!(f.spare.iter().all(|p| p.map.written_bounds().is_none()), "the old generation let go");
+            // The maps stay apart: writing into one copy leaves its sibling and the parent alone.
+            let twins: Vec<usize> = (0..12).filter(|&d| indices[d] == 2).collect();
+            let (a, b) = (twins[0], twins[1]);
+            let before = f.particles[b].map.clone();
+            let pool = &f.pool;
+            f.inverse_sonar.integrate(
+                &mut f.particles[a].map,
+                &Pose2::new(0.3, 0.3, 1.0),
+                &f.geometry.sonars[0],
+                SonarReading::Echo { range_m: 0.8 },
+                pool,
+            );
+            assert!(!same_cells(&f.particles[a].map, &f.particles[b].map));
+            assert!(same_cells(&f.particles[b].map, &before) && same_cells(&f.particles[b].map, &parents[2].map));
+        }
     }
 }
