@@ -90,9 +90,14 @@ pub struct ExploreConfig {
     /// When no frontier can be reached even after looking around, or the robot is trapped inside
     /// the inflation, plan with the cells its estimated pose stood on during the last
     /// `trail_steps` commands traversable ([`Trail`]; only since the estimate last jumped) until a
-    /// frontier is reachable without them again (default 1000; 0: never). Mapped walls across the
-    /// trail are sonar arcs across a door the robot walked through, or the map and the trail
-    /// disagree by the pose error, which is why only the recent trail counts. Steps over the trail
+    /// frontier is reachable without them again (default 20000, the whole of a 20000-step run;
+    /// 0: never). Mapped walls across the trail are sonar arcs across a door the robot walked
+    /// through, or the map and the trail disagree by the pose error. With 1000 commands, the door
+    /// into a room the robot spent longer in was forgotten and the run stopped falsely "explored"
+    /// or with the building "unreachable" (loop world, 36 seeds: median explored 0.74 against 0.82
+    /// with the whole run, the same 4 collisions; `docs/experiments.md`). Pieces of the trail
+    /// before a jump of the estimate are left out: they are in the frame of the estimate before the
+    /// correction (with them, 6 collisions of 36 instead of 4). Steps over the trail
     /// are not guarded (`guard_steps`: they cross mapped walls on purpose). When nothing can be
     /// reached over the trail either, the stop reason is decided on the grid without it, so a
     /// building behind an arc across a door the robot passed longer ago still counts as isolated
@@ -147,7 +152,7 @@ impl Default for ExploreConfig {
             max_set_aside_rounds: 3,
             blocked_look_arounds: 24,
             max_pocket_cells: 200,
-            trail_steps: 1000,
+            trail_steps: 20_000,
             max_steps: 100_000,
             nav_margin_cells: 2,
             plan_through_unknown: true,

@@ -370,8 +370,15 @@ fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
     assert_eq!(strip_state(&map), slam_core::CellState::Unknown, "a false 'explored' without the trail");
     assert_eq!(explorer.steps_over_trail(), 0);
 
-    // The door was passed about 50 commands before the search is blocked, well within the
-    // default 1000 commands of recent trail.
+    // The door was passed about 50 commands before the search is blocked: a trail of the last 20
+    // commands has forgotten it, the same false "explored" (in long runs the 1000 commands of the
+    // old default forgot doors the same way).
+    let (reason, map, crossed_back, _) = run(20, false);
+    assert!(matches!(reason, StopReason::Explored { isolated, .. } if isolated >= 1), "{reason:?}");
+    assert!(!crossed_back);
+    assert_eq!(strip_state(&map), slam_core::CellState::Unknown, "the door was forgotten");
+
+    // Within the default trail (the whole run).
     // With the step guard too: steps over the trail are not guarded (they cross the arc).
     for guard_steps in [false, true] {
         let (reason, map, crossed_back, explorer) = run(ExploreConfig::default().trail_steps, guard_steps);
