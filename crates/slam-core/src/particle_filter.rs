@@ -206,7 +206,8 @@ pub struct StepSummary {
     pub resampled: bool,
     /// Whether the maps took in this step's readings (see [`MapUpdateConfig`]).
     pub map_updated: bool,
-    /// Index of the particle with the highest weight (after resampling: a copy of it).
+    /// Index of the particle with the highest weight (after resampling: its first copy; particle 0
+    /// when multinomial resampling drew no copy of it).
     pub best_index: usize,
 }
 
@@ -514,9 +515,20 @@ mod tests {
         })
     }
 
+    /// Every cell of `map` over `bounds`, as values (holding no tile).
+    fn cells_of(map: &OccupancyGrid, bounds: (Cell, Cell)) -> Vec<u32> {
+        let (lo, hi) = bounds;
+        (lo.iy..=hi.iy)
+            .flat_map(|iy| (lo.ix..=hi.ix).map(move |ix| map.log_odds(Cell::new(ix, iy)).to_bits()))
+            .collect()
+    }
+
     /// Resampling gives each new particle its parent's pose and map, cell for cell, whether it
-    /// took the parent's map (the first copy) or shares its tiles (the others); copies of one
-    /// parent share their tiles, and the old generation keeps no tile.
+    /// took the parent's map (the first copy) or shares its tiles (the others), for any order of
+    /// the drawn indices; copies of one parent share their tiles, the old generation keeps no tile,
+    /// and a copy that is written leaves its siblings alone. (That the first copy takes the map
+    /// rather than sharing it leaves the same maps and reference counts behind; what it saves is
+    /// the counting, shown by the timings in `docs/performance.md`.)
     #[test]
     fn resampling_gives_each_particle_its_parents_map() {
         for scheme in [ResamplingScheme::LowVariance, ResamplingScheme::Multinomial] {
@@ -528,7 +540,11 @@ mod tests {
                 p.pose = Pose2::new(0.1 * i as f64, -0.05 * i as f64, 0.2 * i as f64);
             }
             f.update_maps(&[SonarReading::Echo { range_m: 1.2 }; 4]);
-            let parents: Vec<Particle> = f.particles.clone();
+            // The parents as values, so that resampling is free to recycle their tiles.
+            let bounds: Vec<(Cell, Cell)> = f.particles.iter().map(|p| p.map.written_bounds().unwrap()).collect();
+            let parents: Vec<(Pose2, Vec<u32>)> =
+                f.particles.iter().zip(&bounds).map(|(p, &b)| (p.pose, cells_of(&p.map, b))).collect();
+            let pool_before = f.pool.len();
             // Most of the weight on particles 2, 5 and 9: they are copied several times, most
             // others not at all.
             for (i, w) in f.weights.iter_mut().enumerate() {
@@ -538,13 +554,18 @@ mod tests {
             let indices = f.indices.clone();
             assert!(indices.iter().filter(|&&i| i == 2).count() >= 2, "{indices:?}");
             assert!((0..12).any(|i| !indices.contains(&i)), "{indices:?}");
+            if scheme == ResamplingScheme::Multinomial {
+                assert!(!indices.is_sorted(), "the draws come in any order: {indices:?}");
+            }
+            assert!(f.pool.len() > pool_before, "the tiles of the parents drawn by nobody were recycled");
             for (d, &src) in indices.iter().enumerate() {
-                let (new, parent) = (&f.particles[d], &parents[src]);
-                assert_eq!(new.pose, parent.pose, "particle {d} from {src}");
+                let (new, (pose, cells)) = (&f.particles[d], &parents[src]);
+                assert_eq!(new.pose, *pose, "particle {d} from {src}");
                 assert_eq!(new.log_weight, -(12f64).ln());
-                assert!(same_cells(&new.map, &parent.map), "particle {d}'s map is not its parent {src}'s");
+                assert_eq!(new.map.written_bounds(), Some(bounds[src]));
+                assert!(cells_of(&new.map, bounds[src]) == *cells, "particle {d}'s map is not its parent {src}'s");
                 // A cell the parent wrote: 0.5 m along its first sonar's axis, in the cone's free space.
-                let sensor = parent.pose.compose(&f.geometry.sonars[0].robot_from_sensor);
+                let sensor = pose.compose(&f.geometry.sonars[0].robot_from_sensor);
                 let (x_m, y_m) = (sensor.x_m + 0.5 * sensor.yaw_rad.cos(), sensor.y_m + 0.5 * sensor.yaw_rad.sin());
                 let cell = new.map.geometry().cell_of(x_m, y_m);
                 assert_ne!(new.map.log_odds(cell), 0.0);
@@ -566,7 +587,9 @@ mod tests {
                 pool,
             );
             assert!(!same_cells(&f.particles[a].map, &f.particles[b].map));
-            assert!(same_cells(&f.particles[b].map, &before) && same_cells(&f.particles[b].map, &parents[2].map));
+            assert!(
+                same_cells(&f.particles[b].map, &before) && cells_of(&f.particles[b].map, bounds[2]) == parents[2].1
+            );
         }
     }
 }
