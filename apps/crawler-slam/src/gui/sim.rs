@@ -380,7 +380,7 @@ impl SimApp {
                 if let Some(t) = trajectory {
                     let open_loop = matches!(self.plan.drive, Drive::Trajectory { open_loop: true });
                     let here = self.session.source.sim.crawler.true_pose();
-                    self.driver = trajectory_driver(&t, here, t.len(), open_loop);
+                    self.replace_driver(trajectory_driver(&t, here, t.len(), open_loop), "a trajectory");
                     self.snapshot.status = format!("running a trajectory of {} commands from here", t.len());
                     self.running = true;
                 }
@@ -390,7 +390,10 @@ impl SimApp {
                     Drive::Explore(c) => c.clone(),
                     _ => ExploreConfig::default(),
                 };
-                self.driver = Driver::Explore(Box::new(explorer(&config, &self.plan.geometry)));
+                self.replace_driver(
+                    Driver::Explore(Box::new(explorer(&config, &self.plan.geometry))),
+                    "a new exploration",
+                );
                 self.exploration = Some(ExplorationLog::start(&self.session.source.sim.crawler));
                 self.snapshot.status = "exploring".into();
                 self.running = true;
@@ -407,7 +410,8 @@ impl SimApp {
                 other => self.driver = other,
             },
             UserEvent::GoTo { x_m, y_m } => {
-                self.driver = Driver::Goal { pid: HeadingPid::new(ExploreConfig::default().pid), goal_m: (x_m, y_m) };
+                let pid = HeadingPid::new(ExploreConfig::default().pid);
+                self.replace_driver(Driver::Goal { pid, goal_m: (x_m, y_m) }, "a go-to goal");
                 self.snapshot.status = format!("driving to ({x_m:.2}, {y_m:.2}) on the first filter's estimate");
                 self.running = true;
             }
@@ -431,6 +435,17 @@ impl SimApp {
             UserEvent::Seek(_) => self.snapshot.status = "this is a live simulation, not a replay".into(),
         }
         Ok(())
+    }
+
+    /// Hands the crawler to another driver. An exploration it interrupts ends there: its explorer
+    /// is kept (frontiers, steps over the trail) and its stop reason says what replaced it.
+    fn replace_driver(&mut self, driver: Driver, replacement: &str) {
+        if let Driver::Explore(explorer) = std::mem::replace(&mut self.driver, driver) {
+            self.last_explorer = Some(explorer);
+            if let Some(log) = self.exploration.as_mut().filter(|log| log.stop_reason.is_none()) {
+                log.stop_reason = Some(format!("replaced by {replacement}"));
+            }
+        }
     }
 
     /// Records a change of the world after the current step, when the run is recorded.
@@ -727,18 +742,36 @@ mod tests {
         let walked_m = e["path_length_m"].as_f64().unwrap();
         assert!(walked_m >= start.distance_m(&truth) && walked_m < 230.0 * 0.1, "{e}");
 
-        // Stopped from the viewer's button after exploring from the menu.
-        let folder = dir.path().join("stopped");
+        // Stopped from the viewer's button, explored again from the menu, then closed: the report is
+        // the second exploration's.
+        let folder = dir.path().join("restarted");
         let mut app = SimApp::new(explore_plan(1000), None, None, None, vec![folder.clone()]).unwrap();
+        for _ in 0..150 {
+            app.advance().unwrap();
+        }
         app.apply(UserEvent::StopExploration).unwrap();
+        assert_eq!(app.exploration.as_ref().unwrap().stop_reason.as_deref(), Some("stopped by the user"));
         app.apply(UserEvent::StartExploration).unwrap();
         for _ in 0..20 {
             app.advance().unwrap();
         }
-        app.apply(UserEvent::StopExploration).unwrap();
         app.finish().unwrap();
         let e = &report_in(&folder)["exploration"];
-        assert_eq!((&e["stop_reason"], &e["steps"]), (&"stopped by the user".into(), &20.into()), "{e}");
+        assert_eq!(e["stop_reason"], "the viewer was closed while exploring, after 170 steps", "{e}");
+        assert_eq!(e["coverage"], serde_json::json!([]), "the first exploration's coverage is not the second's: {e}");
+
+        // An exploration interrupted by a go-to click ends there and says so.
+        let folder = dir.path().join("replaced");
+        let mut app = SimApp::new(explore_plan(1000), None, None, None, vec![folder.clone()]).unwrap();
+        for _ in 0..20 {
+            app.advance().unwrap();
+        }
+        app.apply(UserEvent::GoTo { x_m: 1.0, y_m: 1.0 }).unwrap();
+        assert!(app.last_explorer.is_some(), "the interrupted explorer is kept");
+        app.advance().unwrap();
+        app.finish().unwrap();
+        let e = &report_in(&folder)["exploration"];
+        assert_eq!((&e["stop_reason"], &e["steps"]), (&"replaced by a go-to goal".into(), &21.into()), "{e}");
     }
 
     #[test]
