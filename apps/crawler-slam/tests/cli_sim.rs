@@ -275,7 +275,7 @@ fn explore_loop_seed_1() -> (serde_json::Value, Vec<(usize, f64, f64)>) {
 /// 80 % of the reachable free space (measured: the fifth of eight 0.853, best 0.905; with the
 /// trail of the last 1000 commands only, 0.798).
 #[test]
-fn exploring_the_loop_stops_by_itself_and_mostly_without_collisions() {
+fn exploring_the_loop_mostly_stops_by_itself_and_without_collisions() {
     let dir = tempfile::tempdir().unwrap();
     let world = repo("worlds/loop.toml");
     let out = dir.path().join("sweep");
@@ -330,7 +330,7 @@ fn exploring_the_loop_stops_by_itself_and_mostly_without_collisions() {
 /// `explored`, at least 90 % of the reachable free space mapped and no collision. It does not pass
 /// yet: the run stops "explored" after 3487 steps without a collision, but at 0.895, and its
 /// filter's running ATE is above dead reckoning's until step 454 (by up to 5.9 cm); one seed of 36,
-/// seed 4, reaches 0.905, stopping on unreachable frontiers (`docs/experiments.md`).
+/// seed 4, reaches 0.905, stopping with 34 unreachable frontiers (`docs/experiments.md`).
 #[test]
 #[ignore = "issue 5 check 1 is not met yet: seed 1 stops explored at 0.895 < 0.9"]
 fn issue_5_check_1_loop_is_explored_to_90_percent() {

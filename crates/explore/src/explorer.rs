@@ -7,7 +7,7 @@
 //!    cell first ([`nearest_traversable`]);
 //! 2. find the closest frontier by path ([`closest_frontier_weighted`]); if none can be reached,
 //!    turn on the spot up to `blocked_look_arounds` times (a sonar arc may close a door for one
-//!    search), then plan over the robot's own recent [`Trail`] as well (`trail_steps`: an arc
+//!    search), then plan over the robot's own [`Trail`] as well (`trail_steps`: an arc
 //!    that stays closes the door the robot came through), and stop only when that reaches nothing
 //!    either (the same when the robot is trapped inside the inflation);
 //! 3. if the robot already stands within reach of it, turn on the spot so the sonars sweep it;
