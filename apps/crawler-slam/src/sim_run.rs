@@ -37,6 +37,9 @@ pub const GRID_EVERY_STEPS: u64 = 20;
 /// Every how many steps the coverage curve of an exploration run is sampled.
 pub(crate) const COVERAGE_EVERY_STEPS: usize = 100;
 
+/// The stop reason of a drive to a goal that got there.
+pub(crate) const GOAL_ARRIVED: &str = "arrived: the estimate is within tolerance of the goal";
+
 /// Who decides the next command.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Drive {
@@ -247,7 +250,7 @@ impl SimRunPlan {
                             on_step();
                         }
                         Steer::Arrived => {
-                            stop = "arrived: the estimate is within tolerance of the goal".into();
+                            stop = GOAL_ARRIVED.into();
                             break;
                         }
                     }

@@ -38,7 +38,7 @@ use crate::recording::SessionRecorder;
 use crate::report::ExplorationReport;
 use crate::run_output::write_run_folder;
 use crate::session::{CrawlerSource, Observation, Session};
-use crate::sim_run::{COVERAGE_EVERY_STEPS, Drive, GRID_EVERY_STEPS, SimRunPlan, exploration_report};
+use crate::sim_run::{COVERAGE_EVERY_STEPS, Drive, GOAL_ARRIVED, GRID_EVERY_STEPS, SimRunPlan, exploration_report};
 use crate::sim_source::SimSource;
 
 /// Largest correction the simulated operator adds to a planned step, metres (as in `sim_run`).
@@ -148,8 +148,11 @@ struct SimApp {
     exploration: Option<ExplorationLog>,
 }
 
-/// What the viewer keeps of an exploration for the report written when the window closes.
+/// What the viewer keeps of an exploration, or of a drive to a goal, for the report written when
+/// the window closes (its `exploration` section, as headless `--explore` and `--goal` runs have).
 struct ExplorationLog {
+    /// A drive to a goal rather than an exploration.
+    goal: bool,
     /// The true free space reachable from where the exploration started (the world as it was then).
     reachable: Vec<(f64, f64)>,
     /// `(step, explored_fraction)` every [`COVERAGE_EVERY_STEPS`] steps while exploring.
@@ -159,9 +162,9 @@ struct ExplorationLog {
 }
 
 impl ExplorationLog {
-    fn start(crawler: &SimCrawler) -> Self {
+    fn start(crawler: &SimCrawler, goal: bool) -> Self {
         let reachable = reachable_free_points(crawler.world(), &crawler.true_pose(), crawler.geometry().radius_m);
-        Self { reachable, coverage: Vec::new(), stop_reason: None }
+        Self { goal, reachable, coverage: Vec::new(), stop_reason: None }
     }
 }
 
@@ -188,8 +191,8 @@ impl SimApp {
                 Driver::Goal { pid: HeadingPid::new(ExploreConfig::default().pid), goal_m: (*x_m, *y_m) }
             }
         };
-        let exploration =
-            matches!(plan.drive, Drive::Explore(_)).then(|| ExplorationLog::start(&session.source.sim.crawler));
+        let exploration = (!matches!(plan.drive, Drive::Trajectory { .. }))
+            .then(|| ExplorationLog::start(&session.source.sim.crawler, matches!(plan.drive, Drive::Goal { .. })));
         let world_image = Arc::new(world_image(&plan.world));
         let snapshot = Snapshot {
             running: true,
@@ -253,6 +256,9 @@ impl SimApp {
                 Steer::Move(command) => Some(command),
                 Steer::Arrived => {
                     self.snapshot.status = format!("arrived at ({:.2}, {:.2})", goal_m.0, goal_m.1);
+                    if let Some(log) = self.exploration.as_mut().filter(|log| log.goal) {
+                        log.stop_reason = Some(GOAL_ARRIVED.into());
+                    }
                     None
                 }
             },
@@ -394,7 +400,7 @@ impl SimApp {
                     Driver::Explore(Box::new(explorer(&config, &self.plan.geometry))),
                     "a new exploration",
                 );
-                self.exploration = Some(ExplorationLog::start(&self.session.source.sim.crawler));
+                self.exploration = Some(ExplorationLog::start(&self.session.source.sim.crawler, false));
                 self.snapshot.status = "exploring".into();
                 self.running = true;
             }
@@ -412,6 +418,7 @@ impl SimApp {
             UserEvent::GoTo { x_m, y_m } => {
                 let pid = HeadingPid::new(ExploreConfig::default().pid);
                 self.replace_driver(Driver::Goal { pid, goal_m: (x_m, y_m) }, "a go-to goal");
+                self.exploration = Some(ExplorationLog::start(&self.session.source.sim.crawler, true));
                 self.snapshot.status = format!("driving to ({x_m:.2}, {y_m:.2}) on the first filter's estimate");
                 self.running = true;
             }
@@ -437,14 +444,19 @@ impl SimApp {
         Ok(())
     }
 
-    /// Hands the crawler to another driver. An exploration it interrupts ends there: its explorer
-    /// is kept (frontiers, steps over the trail) and its stop reason says what replaced it.
+    /// Hands the crawler to another driver. An exploration or a drive to a goal that it interrupts
+    /// ends there with a stop reason that says what replaced it; an explorer is kept (frontiers,
+    /// steps over the trail).
     fn replace_driver(&mut self, driver: Driver, replacement: &str) {
-        if let Driver::Explore(explorer) = std::mem::replace(&mut self.driver, driver) {
+        let replaced = std::mem::replace(&mut self.driver, driver);
+        if !matches!(replaced, Driver::Explore(_) | Driver::Goal { .. }) {
+            return;
+        }
+        if let Some(log) = self.exploration.as_mut().filter(|log| log.stop_reason.is_none()) {
+            log.stop_reason = Some(format!("replaced by {replacement}"));
+        }
+        if let Driver::Explore(explorer) = replaced {
             self.last_explorer = Some(explorer);
-            if let Some(log) = self.exploration.as_mut().filter(|log| log.stop_reason.is_none()) {
-                log.stop_reason = Some(format!("replaced by {replacement}"));
-            }
         }
     }
 
@@ -541,7 +553,8 @@ impl SimApp {
         };
     }
 
-    /// The report's exploration section, when the run explored (the last exploration's).
+    /// The report's exploration section, when the run explored or drove to a goal (the last
+    /// one's).
     fn exploration_report(&self) -> Option<ExplorationReport> {
         let log = self.exploration.as_ref()?;
         let explorer = match &self.driver {
@@ -549,11 +562,12 @@ impl SimApp {
             _ => self.last_explorer.as_ref(),
         };
         let steps = self.session.commands.len();
+        let doing = if log.goal { "driving to the goal" } else { "exploring" };
         let stop_reason = log
             .stop_reason
             .clone()
-            .unwrap_or_else(|| format!("the viewer was closed while exploring, after {steps} steps"));
-        let over_trail = explorer.map_or(0, |e| e.steps_over_trail());
+            .unwrap_or_else(|| format!("the viewer was closed while {doing}, after {steps} steps"));
+        let over_trail = if log.goal { 0 } else { explorer.map_or(0, |e| e.steps_over_trail()) };
         let start = self.plan.start;
         Some(exploration_report(&self.session, start, &log.reachable, stop_reason, log.coverage.clone(), over_trail))
     }
@@ -760,7 +774,8 @@ mod tests {
         assert_eq!(e["stop_reason"], "the viewer was closed while exploring, after 170 steps", "{e}");
         assert_eq!(e["coverage"], serde_json::json!([]), "the first exploration's coverage is not the second's: {e}");
 
-        // An exploration interrupted by a go-to click ends there and says so.
+        // An exploration interrupted by a go-to click ends there; the drive to the goal is then the
+        // last one, and it ends when a trajectory replaces it.
         let folder = dir.path().join("replaced");
         let mut app = SimApp::new(explore_plan(1000), None, None, None, vec![folder.clone()]).unwrap();
         for _ in 0..20 {
@@ -768,10 +783,24 @@ mod tests {
         }
         app.apply(UserEvent::GoTo { x_m: 1.0, y_m: 1.0 }).unwrap();
         assert!(app.last_explorer.is_some(), "the interrupted explorer is kept");
-        app.advance().unwrap();
+        assert!(app.exploration.as_ref().unwrap().goal, "the go-to drive is logged now");
+        app.apply(UserEvent::RunTrajectory(TrajectoryChoice::Default)).unwrap();
         app.finish().unwrap();
         let e = &report_in(&folder)["exploration"];
-        assert_eq!((&e["stop_reason"], &e["steps"]), (&"replaced by a go-to goal".into(), &21.into()), "{e}");
+        assert_eq!((&e["stop_reason"], &e["steps"]), (&"replaced by a trajectory".into(), &20.into()), "{e}");
+
+        // A drive to a goal (`--goal`) that gets there says so, as a headless run does.
+        let folder = dir.path().join("goal");
+        let mut plan = explore_plan(1000);
+        plan.drive = Drive::Goal { x_m: 1.2, y_m: 0.65 };
+        let mut app = SimApp::new(plan, None, None, None, vec![folder.clone()]).unwrap();
+        while app.advance().unwrap() {
+            assert!(app.session.commands.len() < 200, "no arrival");
+        }
+        app.finish().unwrap();
+        let e = &report_in(&folder)["exploration"];
+        assert_eq!((&e["stop_reason"], &e["steps_over_trail"]), (&GOAL_ARRIVED.into(), &0.into()), "{e}");
+        assert!(e["explored_fraction"].as_f64().unwrap() > 0.0 && e["coverage"] == serde_json::json!([]), "{e}");
     }
 
     #[test]
