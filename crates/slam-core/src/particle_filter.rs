@@ -252,8 +252,10 @@ impl Clone for ParticleFilter {
             particles: self.particles.clone(),
             spare: self.spare.clone(),
             weights: self.weights.clone(),
-            cumulative: self.cumulative.clone(),
-            indices: self.indices.clone(),
+            // With the capacity of the original's (a `clone` of a vector that is still empty has
+            // none, and the clone's first resampling would allocate).
+            cumulative: with_capacity_of(&self.cumulative, self.particles.len()),
+            indices: with_capacity_of(&self.indices, self.particles.len()),
             first_copy: self.first_copy.clone(),
             taken: self.taken.clone(),
             pool: TilePool::new(self.pool.capacity()),
@@ -265,6 +267,13 @@ impl Clone for ParticleFilter {
             last: self.last,
         }
     }
+}
+
+/// A copy of `v` with room for at least `capacity` elements.
+fn with_capacity_of<T: Clone>(v: &[T], capacity: usize) -> Vec<T> {
+    let mut copy = Vec::with_capacity(capacity.max(v.len()));
+    copy.extend_from_slice(v);
+    copy
 }
 
 impl ParticleFilter {
