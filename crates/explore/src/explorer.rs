@@ -89,15 +89,16 @@ pub struct ExploreConfig {
     pub max_pocket_cells: usize,
     /// When no frontier can be reached even after looking around, or the robot is trapped inside
     /// the inflation, plan with the cells its estimated pose stood on during the last
-    /// `trail_steps` commands traversable ([`Trail`]; only since the estimate last jumped) until a
-    /// frontier is reachable without them again (default 20000, the whole of a 20000-step run;
-    /// 0: never). Mapped walls across the trail are sonar arcs across a door the robot walked
+    /// `trail_steps` commands traversable ([`Trail`]) until a frontier is reachable without them
+    /// again (default 20000, the whole of a 20000-step run; 0: never): first only the piece since
+    /// the estimate last jumped, and when that reaches nothing either, the pieces from before the
+    /// jumps as well (they are in the frame of the estimate before its correction, so they may
+    /// cross a wall). Mapped walls across the trail are sonar arcs across a door the robot walked
     /// through, or the map and the trail disagree by the pose error. With 1000 commands, the door
     /// into a room the robot spent longer in was forgotten and the run stopped falsely "explored"
-    /// or with the building "unreachable" (loop world, 36 seeds: median explored 0.74 against 0.82
-    /// with the whole run, the same 4 collisions; `docs/experiments.md`). Pieces of the trail
-    /// before a jump of the estimate are left out: they are in the frame of the estimate before the
-    /// correction (with them, 6 collisions of 36 instead of 4). Steps over the trail
+    /// or with the building "unreachable" (loop world, 36 seeds, mean explored: 0.715 with 1000
+    /// commands of the current piece, 0.769 with 20000, 0.799 with the older pieces as the last
+    /// resort, at 4, 4 and 5 collisions; `docs/experiments.md`). Steps over the trail
     /// are not guarded (`guard_steps`: they cross mapped walls on purpose). When nothing can be
     /// reached over the trail either, the stop reason is decided on the grid without it, so a
     /// building behind an arc across a door the robot passed longer ago still counts as isolated
@@ -361,6 +362,9 @@ pub struct Explorer {
     trail: Trail,
     /// Planning over the trail, because nothing was reachable without it.
     on_trail: bool,
+    /// Planning over the trail's pieces from before jumps of the estimate as well, because the
+    /// current piece reached nothing either.
+    on_whole_trail: bool,
     /// Commands issued while planning over the trail.
     steps_over_trail: u64,
     /// The trail was tried in the current search.
@@ -392,6 +396,7 @@ impl Explorer {
             guarded_steps: 0,
             trail: Trail::new(),
             on_trail: false,
+            on_whole_trail: false,
             steps_over_trail: 0,
             trail_tried: false,
         }
@@ -764,8 +769,8 @@ impl Explorer {
         result
     }
 
-    /// Searches with the recent trail traversable; when that reaches nothing either, leaves the
-    /// trail and returns the verdict of the grid without it (an escape, looking around, or why to
+    /// Searches with the trail's current piece traversable, then with its older pieces as well;
+    /// when that reaches nothing either, leaves the trail and returns the verdict of the grid without it (an escape, looking around, or why to
     /// stop). Returns the result and the grid it was found on.
     fn search_over_trail(
         &mut self,
@@ -776,11 +781,24 @@ impl Explorer {
         reach_cells: f64,
     ) -> (Search, InflatedGrid) {
         self.trail_tried = true;
-        let mut grid = plain.clone();
-        grid.mark_traversable(self.recent_trail());
-        let result = self.search_on(nav, &grid, &plain, robot, geometry, reach_cells);
-        if !matches!(result, Search::Stop(_)) {
-            return (result, grid);
+        // The current piece first; the pieces from before jumps only when it reaches nothing (they
+        // are in the frame of an estimate corrected since, so they may cross walls).
+        for whole in [false, true] {
+            if !whole && self.on_whole_trail {
+                continue;
+            }
+            let since = (self.steps + 1).saturating_sub(self.config.trail_steps);
+            let mut grid = plain.clone();
+            if whole {
+                grid.mark_traversable(self.trail.since(since));
+            } else {
+                grid.mark_traversable(self.recent_trail());
+            }
+            let result = self.search_on(nav, &grid, &plain, robot, geometry, reach_cells);
+            if !matches!(result, Search::Stop(_)) {
+                self.on_whole_trail = whole;
+                return (result, grid);
+            }
         }
         self.leave_trail();
         (self.search_on(nav, &plain, &plain, robot, geometry, reach_cells), plain)
@@ -789,6 +807,7 @@ impl Explorer {
     /// Stops planning over the trail; the goal's progress is counted afresh on the plain grid.
     fn leave_trail(&mut self) {
         self.on_trail = false;
+        self.on_whole_trail = false;
         self.target = None;
     }
 

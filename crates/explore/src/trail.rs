@@ -4,10 +4,11 @@
 //! cone that grazed the wall) closes the door in the map, and the rest of the building looks
 //! unreachable or even walled off. The robot's own trail says otherwise: it fitted through there.
 //! The explorer plans over the trail only when nothing can be reached without it
-//! ([`crate::Explorer`]), the way costmaps clear the robot's footprint; and only over its recent
-//! part ([`Trail::recent`]): the trail is in the frame of the estimate at the time, so an old
-//! piece can disagree with a map corrected since (and lead through an outer wall), while the map
-//! around a recent piece was drawn from about the same poses.
+//! ([`crate::Explorer`]), the way costmaps clear the robot's footprint; first over its current
+//! piece ([`Trail::recent`]), and over the older pieces too ([`Trail::since`]) only when that
+//! reaches nothing: the trail is in the frame of the estimate at the time, so an old piece can
+//! disagree with a map corrected since (and lead through an outer wall), while the map around the
+//! current piece was drawn from about the same poses.
 //!
 //! Successive cells are joined 4-connected, so that the trail is a passable corridor for 8-connected
 //! moves that do not cut corners (a diagonal step adds one of the two cells it brushes, which the
@@ -63,6 +64,12 @@ impl Trail {
     /// particular order.
     pub fn recent(&self, since: u64) -> impl Iterator<Item = Cell> + '_ {
         let since = since.max(self.piece_start);
+        self.last_step.iter().filter(move |&(_, &s)| s >= since).map(|(&c, _)| c)
+    }
+
+    /// The cells stood on at step `since` or later, the pieces before jumps of the estimate
+    /// included, in no particular order.
+    pub fn since(&self, since: u64) -> impl Iterator<Item = Cell> + '_ {
         self.last_step.iter().filter(move |&(_, &s)| s >= since).map(|(&c, _)| c)
     }
 

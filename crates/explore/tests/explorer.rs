@@ -324,7 +324,7 @@ fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
         }
         map
     };
-    let run = |trail_steps: u64, guard_steps: bool| {
+    let run = |trail_steps: u64, guard_steps: bool, jump: bool| {
         let pool = TilePool::new(64);
         let mut explorer = Explorer::new(ExploreConfig { trail_steps, guard_steps, ..ExploreConfig::default() });
         // The robot walked east through the open door towards the unknown east end of the second
@@ -340,6 +340,15 @@ fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
             trail_steps > 0,
             "the trail passes the door"
         );
+        if jump {
+            // The estimate jumps 0.15 m north and back (a resampling): the trail's current piece
+            // starts after the door.
+            assert!(matches!(
+                explorer.next_command(&walk_map, &Pose2::new(1.625, 0.75, 0.0)),
+                ExploreDecision::Move(_)
+            ));
+            assert!(explorer.trail().recent(0).all(|c| c.ix > 23), "the current piece lies east of the door");
+        }
         // Now the second room is mapped, the west strip of the first one is not, and the door is
         // closed by the arc.
         let mut map = mapped(&pool, false, i32::MAX);
@@ -364,7 +373,7 @@ fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
     };
     let strip_state = |map: &OccupancyGrid| map.state(Cell::new(3, 12));
 
-    let (reason, map, crossed_back, explorer) = run(0, false);
+    let (reason, map, crossed_back, explorer) = run(0, false, false);
     assert!(matches!(reason, StopReason::Explored { isolated, .. } if isolated >= 1), "{reason:?}");
     assert!(!crossed_back);
     assert_eq!(strip_state(&map), slam_core::CellState::Unknown, "a false 'explored' without the trail");
@@ -373,16 +382,18 @@ fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
     // The door was passed about 50 commands before the search is blocked: a trail of the last 20
     // commands has forgotten it, the same false "explored" (in long runs the 1000 commands of the
     // old default forgot doors the same way).
-    let (reason, map, crossed_back, _) = run(20, false);
+    let (reason, map, crossed_back, _) = run(20, false, false);
     assert!(matches!(reason, StopReason::Explored { isolated, .. } if isolated >= 1), "{reason:?}");
     assert!(!crossed_back);
     assert_eq!(strip_state(&map), slam_core::CellState::Unknown, "the door was forgotten");
 
     // Within the default trail (the whole run).
     // With the step guard too: steps over the trail are not guarded (they cross the arc).
-    for guard_steps in [false, true] {
-        let (reason, map, crossed_back, explorer) = run(ExploreConfig::default().trail_steps, guard_steps);
-        assert!(crossed_back, "the robot went back through the door: {reason:?}, guard {guard_steps}");
+    // When the estimate jumped after the door, the piece of trail through it is older than the
+    // current one and is used only when the current piece reaches nothing, as here.
+    for (guard_steps, jump) in [(false, false), (true, false), (false, true)] {
+        let (reason, map, crossed_back, explorer) = run(ExploreConfig::default().trail_steps, guard_steps, jump);
+        assert!(crossed_back, "the robot went back through the door: {reason:?}, guard {guard_steps}, jump {jump}");
         assert_eq!(strip_state(&map), slam_core::CellState::Free, "the west end is mapped");
         assert!(matches!(reason, StopReason::Explored { .. }), "{reason:?}");
         assert!(explorer.steps_over_trail() > 0);
