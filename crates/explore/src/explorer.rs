@@ -548,7 +548,8 @@ impl Explorer {
         self.nav.as_ref()
     }
 
-    /// The inflated grid of the last search: with the recent trail traversable while on the trail.
+    /// The inflated grid of the last search: with the trail (its current piece, or all of it)
+    /// traversable while on the trail.
     pub fn inflated(&self) -> Option<&InflatedGrid> {
         self.inflated.as_ref()
     }
