@@ -771,8 +771,9 @@ impl Explorer {
     }
 
     /// Searches with the trail's current piece traversable, then with its older pieces as well;
-    /// when that reaches nothing either, leaves the trail and returns the verdict of the grid without it (an escape, looking around, or why to
-    /// stop). Returns the result and the grid it was found on.
+    /// when that reaches nothing either, leaves the trail and returns the verdict of the grid
+    /// without it (an escape, looking around, or why to stop). Returns the result and the grid it
+    /// was found on.
     fn search_over_trail(
         &mut self,
         nav: &NavGrid,
