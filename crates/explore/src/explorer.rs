@@ -5,7 +5,7 @@
 //! unexplored cells behind them), then
 //! 1. if the pose lies inside an inflated obstacle, walk the shortest way to the nearest traversable
 //!    cell first ([`nearest_traversable`]);
-//! 2. find the closest frontier by path ([`closest_frontier_weighted`]); if none can be reached,
+//! 2. find the closest frontier by path ([`closest_frontier_costed`]); if none can be reached,
 //!    turn on the spot up to `blocked_look_arounds` times (a sonar arc may close a door for one
 //!    search), then plan over the robot's own [`Trail`] as well (`trail_steps`: an arc
 //!    that stays closes the door the robot came through), and stop only when that reaches nothing
@@ -30,7 +30,7 @@ use crate::grid_window::{STRAIGHT_COST, octile_distance};
 use crate::inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
 use crate::nav_grid::NavGrid;
 use crate::pid::{PidConfig, Steer, WaypointFollower};
-use crate::region_growing::{NoFrontierReached, closest_frontier_costed, closest_frontier_weighted};
+use crate::region_growing::{NoFrontierReached, closest_frontier_costed};
 use crate::trail::Trail;
 use serde::{Deserialize, Serialize};
 use slam_core::{Cell, MotionCommand, OccupancyGrid, Pose2};
@@ -638,7 +638,7 @@ impl Explorer {
         let is_pocket = |f: &Frontier| {
             f.unexplored_cells <= c.max_pocket_cells
                 && matches!(
-                    closest_frontier_weighted(nav, inflated, std::slice::from_ref(f), robot, reach_cells, 1),
+                    closest_frontier_costed(nav, inflated, std::slice::from_ref(f), robot, reach_cells, 1, None),
                     Err(NoFrontierReached::Unreachable { .. })
                 )
         };
@@ -747,7 +747,7 @@ impl Explorer {
         self.trail.forget_before((self.steps + 1).saturating_sub(self.config.trail_steps));
         if self.on_trail {
             let reachable_without = plain.is_traversable(robot)
-                && closest_frontier_weighted(&nav, &plain, &self.frontiers, robot, reach_cells, factor).is_ok();
+                && closest_frontier_costed(&nav, &plain, &self.frontiers, robot, reach_cells, factor, None).is_ok();
             if reachable_without {
                 self.leave_trail();
             }

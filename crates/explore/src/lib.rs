@@ -67,7 +67,5 @@ pub use grid_window::GridWindow;
 pub use inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
 pub use nav_grid::{NavCell, NavGrid};
 pub use pid::{HeadingPid, PidConfig, Steer, WaypointFollower};
-pub use region_growing::{
-    FrontierReach, NoFrontierReached, closest_frontier, closest_frontier_costed, closest_frontier_weighted,
-};
+pub use region_growing::{FrontierReach, NoFrontierReached, closest_frontier, closest_frontier_costed};
 pub use trail::Trail;

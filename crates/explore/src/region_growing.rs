@@ -108,27 +108,16 @@ pub fn closest_frontier(
     start: Cell,
     reach_cells: f64,
 ) -> Result<FrontierReach, NoFrontierReached> {
-    closest_frontier_weighted(nav, inflated, frontiers, start, reach_cells, 1)
+    closest_frontier_costed(nav, inflated, frontiers, start, reach_cells, 1, None)
 }
 
 /// [`closest_frontier`] with moves into unknown cells costing `unknown_cost_factor` times as much
-/// as moves into cells whose evidence leans free: the region then grows through mapped space
-/// first, and a frontier reached only across the unknown (behind an unmapped stretch of wall)
-/// comes out far. A factor of 1 is plain path length.
-pub fn closest_frontier_weighted(
-    nav: &NavGrid,
-    inflated: &InflatedGrid,
-    frontiers: &[Frontier],
-    start: Cell,
-    reach_cells: f64,
-    unknown_cost_factor: u32,
-) -> Result<FrontierReach, NoFrontierReached> {
-    closest_frontier_costed(nav, inflated, frontiers, start, reach_cells, unknown_cost_factor, None)
-}
-
-/// [`closest_frontier_weighted`] where a move also costs the mean of its two cells' weights
-/// (`cell_weights`, row-major over the window, as the planner's: [`crate::clearance_costs`]), so
-/// that the closest frontier and the progress towards it are measured as the planned path is.
+/// as moves into cells whose evidence leans free (the region then grows through mapped space first,
+/// and a frontier reached only across the unknown, behind an unmapped stretch of wall, comes out
+/// far; a factor of 1 is plain path length), and, with `cell_weights`, a move also costing the mean
+/// of its two cells' weights (row-major over the window, as the planner's:
+/// [`crate::clearance_costs`]), so that the closest frontier and the progress towards it are
+/// measured as the planned path is.
 pub fn closest_frontier_costed(
     nav: &NavGrid,
     inflated: &InflatedGrid,

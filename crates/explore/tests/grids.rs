@@ -5,8 +5,8 @@
 use explore::region_growing::goal_cells;
 use explore::{
     Adjacency, Frontier, GridWindow, InflatedGrid, NavCell, NavGrid, NoFrontierReached, closest_frontier,
-    closest_frontier_costed, closest_frontier_weighted, connected_space, detect_frontiers, inflation_radius_cells,
-    nearest_traversable, unexplored_regions,
+    closest_frontier_costed, connected_space, detect_frontiers, inflation_radius_cells, nearest_traversable,
+    unexplored_regions,
 };
 use slam_core::Cell;
 use std::collections::BTreeSet;
@@ -324,7 +324,7 @@ fn unknown_cells_can_cost_more_than_free_ones() {
     let frontier = Frontier { cells: vec![target], centroid_m: nav.center_m(target), unexplored_cells: 100 };
     let robot = Cell::new(1, 2);
     let through = InflatedGrid::with_unknown(&nav, 0.0, true);
-    let plain = closest_frontier_weighted(&nav, &through, std::slice::from_ref(&frontier), robot, 0.0, 1).unwrap();
+    let plain = closest_frontier_costed(&nav, &through, std::slice::from_ref(&frontier), robot, 0.0, 1, None).unwrap();
     assert_eq!(plain.path_cost, 80, "straight through the unknown");
     assert_eq!(closest_frontier(&nav, &through, std::slice::from_ref(&frontier), robot, 0.0), Ok(plain));
     // Costly unknown cells: the region grows round over the free cells (diagonals may brush an
@@ -333,11 +333,12 @@ fn unknown_cells_can_cost_more_than_free_ones() {
         .unwrap()
         .path_cost;
     assert!(round > 80);
-    let weighted = closest_frontier_weighted(&nav, &through, std::slice::from_ref(&frontier), robot, 0.0, 100).unwrap();
+    let weighted =
+        closest_frontier_costed(&nav, &through, std::slice::from_ref(&frontier), robot, 0.0, 100, None).unwrap();
     assert!(weighted.path_cost > plain.path_cost && weighted.path_cost <= round, "{}", weighted.path_cost);
     assert!(weighted.path_cost < 100 * STRAIGHT);
     // A factor in between gives a path in between: partly round, partly through the unknown.
-    let two = closest_frontier_weighted(&nav, &through, std::slice::from_ref(&frontier), robot, 0.0, 2).unwrap();
+    let two = closest_frontier_costed(&nav, &through, std::slice::from_ref(&frontier), robot, 0.0, 2, None).unwrap();
     assert!(plain.path_cost < two.path_cost && two.path_cost <= weighted.path_cost, "{}", two.path_cost);
 }
 
