@@ -785,16 +785,17 @@ impl Explorer {
         self.trail_tried = true;
         // The current piece first; the pieces from before jumps only when it reaches nothing (they
         // are in the frame of an estimate corrected since, so they may cross walls).
+        // The cells stood on during the last `trail_steps` commands (the robot's cell now included).
+        let since = (self.steps + 1).saturating_sub(self.config.trail_steps);
         for whole in [false, true] {
             if !whole && self.on_whole_trail {
                 continue;
             }
-            let since = (self.steps + 1).saturating_sub(self.config.trail_steps);
             let mut grid = plain.clone();
             if whole {
                 grid.mark_traversable(self.trail.since(since));
             } else {
-                grid.mark_traversable(self.recent_trail());
+                grid.mark_traversable(self.trail.recent(since));
             }
             let result = self.search_on(nav, &grid, &plain, robot, geometry, reach_cells);
             if !matches!(result, Search::Stop(_)) {
@@ -817,12 +818,6 @@ impl Explorer {
     /// tried already in this search.
     fn trail_may_help(&self) -> bool {
         self.config.trail_steps > 0 && !self.on_trail && !self.trail_tried
-    }
-
-    /// The cells stood on during the last `trail_steps` commands (the robot's cell now included),
-    /// since the estimate last jumped.
-    fn recent_trail(&self) -> impl Iterator<Item = Cell> + '_ {
-        self.trail.recent((self.steps + 1).saturating_sub(self.config.trail_steps))
     }
 
     /// Escapes from the inflation, or pursues the closest frontier, on the grid `inflated` (the
