@@ -138,6 +138,11 @@ impl<S: CrawlerSource> Session<S> {
         Ok(self.observations.last().expect("just pushed"))
     }
 
+    /// The latest sonar readings: the last step's, or the initial scan's before the first step.
+    pub fn latest_sonar(&self) -> &[SonarReading] {
+        &self.observations.last().unwrap_or(&self.initial).sonar
+    }
+
     /// Forgets everything after step `steps`: commands, observations, dead reckoning, every
     /// filter's estimates, N_eff and step times, and the collisions among the forgotten moves. The filters and
     /// the source are the caller's to put back into their state after step `steps` (the replay

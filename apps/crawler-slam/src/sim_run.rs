@@ -256,7 +256,7 @@ impl SimRunPlan {
                     }
                 }
                 let reachable = reachable_free_points(&self.world, &self.start, self.geometry.radius_m);
-                exploration = Some(exploration_report(&session, self.start, &reachable, stop, Vec::new(), 0));
+                exploration = Some(exploration_report(&session, self.start, &reachable, stop, Vec::new(), None));
             }
         }
         session.finish_recording()?;
@@ -278,6 +278,7 @@ impl SimRunPlan {
         let mut stop = None;
         while session.commands.len() < self.steps {
             let track = &session.filters[0];
+            explorer.sense(&track.filter.geometry().sonars, session.latest_sonar());
             let decision = explorer.next_command(&track.filter.best_particle().map, &track.filter.estimate().mean);
             match decision {
                 ExploreDecision::Move(command) => {
@@ -298,21 +299,22 @@ impl SimRunPlan {
             }
         }
         let stop = stop.unwrap_or_else(|| format!("step budget: {} steps used up with frontiers left", self.steps));
-        Ok(exploration_report(session, self.start, &reachable, stop, coverage, explorer.steps_over_trail()))
+        Ok(exploration_report(session, self.start, &reachable, stop, coverage, Some(explorer)))
     }
 }
 
 /// The exploration section of a session's report: the first filter's best map against
 /// `reachable` (the true free space reachable from where the exploration started, see
 /// [`reachable_free_points`]), the length of the true path from the session's `start`, and the
-/// whole session's steps and collisions. Shared by headless runs and the viewer.
+/// whole session's steps and collisions, and the `explorer`'s counts (none for a goal drive).
+/// Shared by headless runs and the viewer.
 pub(crate) fn exploration_report<S: CrawlerSource>(
     session: &Session<S>,
     start: Pose2,
     reachable: &[(f64, f64)],
     stop_reason: String,
     coverage: Vec<(usize, f64)>,
-    steps_over_trail: u64,
+    explorer: Option<&Explorer>,
 ) -> ExplorationReport {
     let explored_fraction = crate::evaluation::free_fraction(&session.filters[0].filter.best_particle().map, reachable);
     let mut previous = start;
@@ -327,7 +329,8 @@ pub(crate) fn exploration_report<S: CrawlerSource>(
         steps: session.commands.len(),
         collisions: session.collisions,
         stop_reason,
-        steps_over_trail,
+        steps_over_trail: explorer.map_or(0, Explorer::steps_over_trail),
+        sonar_stops: explorer.map_or(0, Explorer::sonar_stops),
         coverage,
     }
 }

@@ -268,12 +268,13 @@ fn explore_loop_seed_1() -> (serde_json::Value, Vec<(usize, f64, f64)>) {
 /// Issue 5, what holds today on the loop world, over seeds 1-8 (one run is a chaotic closed loop:
 /// any change of one command changes the rest of the run, so a single seed says little; measured
 /// over 36 seeds in `docs/experiments.md`): at most one of the runs uses up the 6000-step budget
-/// (measured: seed 8, at 0.827), the others stop by themselves; the filter's ATE is below dead
-/// reckoning's over every run and, running, at every step from the 1000th on (not earlier: seed 1's
-/// filter is up to 5.9 cm worse before step 454); at most 3 of the 8 runs end on a collision
-/// (measured: 1, seed 6; without the clearance costs 5 of the 8); and half of them map at least
-/// 80 % of the reachable free space (measured: the fifth of eight 0.853, best 0.905; with the
-/// trail of the last 1000 commands only, 0.798).
+/// (measured: none; seed 8 did, at 0.827, before the sonar stop), the others stop by themselves;
+/// the filter's ATE is below dead reckoning's over every run and, running, at every step from the
+/// 1000th on (not earlier: seed 1's filter is up to 5.9 cm worse before step 454); at most one of
+/// the 8 runs ends on a collision (measured: none; 1 before the sonar stop, seed 6; 5 without the
+/// clearance costs); and half of them map at least 80 % of the reachable free space (measured: the
+/// fifth of eight 0.849, best 0.895; 0.853 before the sonar stop; with the trail of the last 1000
+/// commands only, 0.798).
 #[test]
 fn exploring_the_loop_mostly_stops_by_itself_and_without_collisions() {
     let dir = tempfile::tempdir().unwrap();
@@ -308,6 +309,7 @@ fn exploring_the_loop_mostly_stops_by_itself_and_without_collisions() {
         over_budget += usize::from(budget);
         // Reported, and a part of the commands.
         assert!(e["steps_over_trail"].as_u64().unwrap() < e["steps"].as_u64().unwrap(), "{e}");
+        assert!(e["sonar_stops"].as_u64().unwrap() < e["steps"].as_u64().unwrap(), "{e}");
         collided += usize::from(e["collisions"].as_u64().unwrap() > 0);
         fractions.push(e["explored_fraction"].as_f64().unwrap());
         // In the first few hundred steps dead reckoning can be as good or better, by up to 5.9 cm
@@ -322,15 +324,15 @@ fn exploring_the_loop_mostly_stops_by_itself_and_without_collisions() {
     }
     fractions.sort_by(f64::total_cmp);
     assert!(over_budget <= 1, "{over_budget} of 8 runs used up the step budget");
-    assert!(collided <= 3, "{collided} of 8 runs collided");
+    assert!(collided <= 1, "{collided} of 8 runs collided");
     assert!(fractions[4] >= 0.8, "explored fractions {fractions:?}");
 }
 
 /// Issue 5's full check 1: `sim --explore --steps 6000 --seed 1` on the loop stops with
 /// `explored`, at least 90 % of the reachable free space mapped and no collision. It does not pass
 /// yet: the run stops "explored" after 3487 steps without a collision, but at 0.895, and its
-/// filter's running ATE is above dead reckoning's until step 454 (by up to 5.9 cm); one seed of 36,
-/// seed 4, reaches 0.905, stopping with 34 unreachable frontiers (`docs/experiments.md`).
+/// filter's running ATE is above dead reckoning's until step 454 (by up to 5.9 cm); of 36 seeds
+/// none reaches 0.9 (seed 4 did, 0.905, before the sonar stop; `docs/experiments.md`).
 #[test]
 #[ignore = "issue 5 check 1 is not met yet: seed 1 stops explored at 0.895 < 0.9"]
 fn issue_5_check_1_loop_is_explored_to_90_percent() {

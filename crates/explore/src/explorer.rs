@@ -31,9 +31,10 @@ use crate::inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable
 use crate::nav_grid::NavGrid;
 use crate::pid::{PidConfig, Steer, WaypointFollower};
 use crate::region_growing::{NoFrontierReached, closest_frontier_costed};
+use crate::sonar_stop::SonarStop;
 use crate::trail::Trail;
 use serde::{Deserialize, Serialize};
-use slam_core::{Cell, MotionCommand, OccupancyGrid, Pose2};
+use slam_core::{Cell, MotionCommand, OccupancyGrid, Pose2, SonarMount, SonarReading};
 
 /// Parameters of the exploration loop.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -121,6 +122,12 @@ pub struct ExploreConfig {
     /// snapshot of the last search, even after the front sonar has mapped the wall it runs into.
     /// Escapes from inside the inflation are not guarded (they are planned afresh at each search).
     pub guard_steps: bool,
+    /// The sonars as a bumper ([`crate::sonar_stop`]; metres, default 0.05, 0 disables): a
+    /// translation that would bring the body nearer than this to an echo heard in the direction of
+    /// travel is not taken, on the trail and in escapes too; the explorer searches again, and if
+    /// the fresh plan's first step is refused as well, turns on the spot. Needs the readings
+    /// through [`Explorer::sense`] before each [`Explorer::next_command`].
+    pub sonar_stop_m: f64,
     /// Paths keep this far beyond the inflation from mapped walls where there is room, metres
     /// (default 0.3; 0: shortest paths along the inflation): crossing a cell at the inflation's
     /// edge costs `1 + clearance_weight` times a free cell's, falling linearly to 1 at this distance
@@ -158,6 +165,7 @@ impl Default for ExploreConfig {
             nav_margin_cells: 2,
             plan_through_unknown: true,
             guard_steps: false,
+            sonar_stop_m: 0.05,
             clearance_m: 0.3,
             clearance_weight: 4,
             pid: PidConfig::default(),
@@ -185,6 +193,7 @@ impl ExploreConfig {
             ("explore.robot_radius_m", self.robot_radius_m),
             ("explore.inflation_margin_m", self.inflation_margin_m),
             ("explore.frontier_reach_m", self.frontier_reach_m),
+            ("explore.sonar_stop_m", self.sonar_stop_m),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("{name} = {v}: must be a non-negative number of metres"));
@@ -358,6 +367,10 @@ pub struct Explorer {
     blocked_looks: u32,
     /// Translations refused by the step guard.
     guarded_steps: u64,
+    /// The latest sonar readings, as a bumper.
+    sonar_stop: SonarStop,
+    /// Translations refused by the sonar stop.
+    sonar_stops: u64,
     /// The cells the estimated pose has stood on.
     trail: Trail,
     /// Planning over the trail, because nothing was reachable without it.
@@ -376,6 +389,7 @@ impl Explorer {
     pub fn new(config: ExploreConfig) -> Self {
         Self {
             follower: WaypointFollower::new(config.pid.clone()),
+            sonar_stop: SonarStop::new(config.sonar_stop_m),
             config,
             mode: Mode::Idle,
             steps: 0,
@@ -394,6 +408,7 @@ impl Explorer {
             searches: 0,
             blocked_looks: 0,
             guarded_steps: 0,
+            sonar_stops: 0,
             trail: Trail::new(),
             on_trail: false,
             on_whole_trail: false,
@@ -412,6 +427,13 @@ impl Explorer {
         self.collision = true;
     }
 
+    /// Hands the explorer the latest sonar readings (one per mount) for its sonar stop
+    /// ([`ExploreConfig::sonar_stop_m`]); call it before each [`Explorer::next_command`]. Until it
+    /// is called the stop hears nothing.
+    pub fn sense(&mut self, mounts: &[SonarMount], readings: &[SonarReading]) {
+        self.sonar_stop.sense(mounts, readings);
+    }
+
     /// The next command from the estimated `map` and `pose`, or the reason to stop.
     pub fn next_command(&mut self, map: &OccupancyGrid, pose: &Pose2) -> ExploreDecision {
         if let Some(reason) = self.stopped {
@@ -424,31 +446,28 @@ impl Explorer {
         if self.steps >= self.config.max_steps {
             return self.stop(StopReason::StepBudget { steps: self.steps });
         }
+        // Follow the plan while it lasts; when the map now shows an obstacle in the way, or a sonar
+        // hears one, plan again on the current map.
         let following = matches!(self.mode, Mode::Escape | Mode::Direct | Mode::Planned);
         if following
             && self.steps_since_search < self.config.steps_per_plan
             && let Steer::Move(cmd) = self.follower.step(pose)
+            && self.step_allowed(map, pose, &cmd)
         {
-            if self.step_is_clear(map, pose, &cmd) {
-                return self.emit(cmd);
-            }
-            // The map now shows an obstacle in the way: plan again on the current map.
-            self.guarded_steps += 1;
+            return self.emit(cmd);
         }
         for _ in 0..MAX_SEARCHES_PER_CALL {
             match self.search(map, pose) {
                 Search::Follow => {
                     if let Steer::Move(cmd) = self.follower.step(pose) {
-                        if self.step_is_clear(map, pose, &cmd) {
+                        if self.step_allowed(map, pose, &cmd) {
                             return self.emit(cmd);
                         }
                         // Even the fresh plan's first step runs into the mapped obstacle (the
-                        // planner works on cell centres, the pose is continuous): turn on the spot
-                        // so the sonars look, and search again next time.
-                        self.guarded_steps += 1;
-                        self.mode = Mode::LookAround;
-                        self.steps_since_search = self.config.steps_per_plan;
-                        return self.emit(MotionCommand::new(0.0, 0.0, self.config.pid.max_turn_rad));
+                        // planner works on cell centres, the pose is continuous) or into an echo
+                        // the map does not show where the estimate puts it: turn on the spot so
+                        // the sonars look, and search again next time.
+                        return self.look_around();
                     }
                     // An escape must end inside the traversable cell, and the PID's tolerance is
                     // as wide as a cell: the robot could stay in the inflated cell, escape to the
@@ -464,9 +483,7 @@ impl Explorer {
                     // there: look around so the sonars sweep it, and let the next search count
                     // the lack of progress. Searching again at once could flip between two goals
                     // without ever issuing a command.
-                    self.mode = Mode::LookAround;
-                    self.steps_since_search = self.config.steps_per_plan;
-                    return self.emit(MotionCommand::new(0.0, 0.0, self.config.pid.max_turn_rad));
+                    return self.look_around();
                 }
                 Search::Command(cmd) => return self.emit(cmd),
                 Search::Retry => {}
@@ -533,6 +550,12 @@ impl Explorer {
         self.guarded_steps
     }
 
+    /// Translations refused so far because a sonar heard an obstacle within the stop distance in
+    /// the direction of travel ([`ExploreConfig::sonar_stop_m`]).
+    pub fn sonar_stops(&self) -> u64 {
+        self.sonar_stops
+    }
+
     /// Frontier searches run so far.
     pub fn searches(&self) -> u64 {
         self.searches
@@ -575,7 +598,25 @@ impl Explorer {
         self.planner.as_ref().map(|p| (p.expansions_total(), p.expansions_last()))
     }
 
+    /// Issues `cmd`, unless the sonar stop refuses it (a step from a search: a direct walk, an
+    /// escape, a step onto a cell); then the explorer turns on the spot instead and searches again
+    /// next time.
     fn emit(&mut self, cmd: MotionCommand) -> ExploreDecision {
+        if !self.sonar_stop.allows(&cmd) {
+            self.sonar_stops += 1;
+            return self.look_around();
+        }
+        self.issue(cmd)
+    }
+
+    /// Turns on the spot so that the sonars look around, and searches again at the next call.
+    fn look_around(&mut self) -> ExploreDecision {
+        self.mode = Mode::LookAround;
+        self.steps_since_search = self.config.steps_per_plan;
+        self.issue(MotionCommand::new(0.0, 0.0, self.config.pid.max_turn_rad))
+    }
+
+    fn issue(&mut self, cmd: MotionCommand) -> ExploreDecision {
         self.steps += 1;
         self.steps_over_trail += u64::from(self.on_trail);
         self.steps_since_search += 1;
@@ -674,6 +715,20 @@ impl Explorer {
         let mut frontiers = detect_frontiers(nav, c.frontier_adjacency, c.min_frontier_cells, exclude);
         frontiers.retain(|f| f.unexplored_cells >= c.min_unexplored_cells);
         frontiers
+    }
+
+    /// Whether `cmd` may be taken from `pose`: the sonar stop allows it and, with the step guard,
+    /// the current map does (see [`Explorer::step_is_clear`]). Counts the refusal.
+    fn step_allowed(&mut self, map: &OccupancyGrid, pose: &Pose2, cmd: &MotionCommand) -> bool {
+        if !self.sonar_stop.allows(cmd) {
+            self.sonar_stops += 1;
+            return false;
+        }
+        if !self.step_is_clear(map, pose, cmd) {
+            self.guarded_steps += 1;
+            return false;
+        }
+        true
     }
 
     /// Whether `cmd` from `pose` keeps the robot out of the inflation of what `map` calls occupied

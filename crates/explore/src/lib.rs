@@ -14,6 +14,7 @@
 //! - [`dstar_lite`]: D* Lite (Koenig and Likhachev 2002) with incremental repair, on weighted cells;
 //! - [`pid`]: the seed's PID on the heading error and a waypoint follower;
 //! - [`trail`]: the cells the robot has stood on, a way through doors that sonar arcs closed;
+//! - [`sonar_stop`]: the sonars as a bumper, refusing steps into echoes the map does not show;
 //! - [`explorer`]: the loop that ties them together, one command per call, and always says why it
 //!   stops.
 //!
@@ -55,6 +56,7 @@ pub mod inflation;
 pub mod nav_grid;
 pub mod pid;
 pub mod region_growing;
+pub mod sonar_stop;
 pub mod trail;
 
 pub use clearance::clearance_costs;

@@ -5,7 +5,7 @@
 
 use explore::{ExploreConfig, ExploreDecision, Explorer, StopReason};
 use slam_core::tile::TilePool;
-use slam_core::{Cell, GridConfig, OccupancyGrid, Pose2};
+use slam_core::{Cell, CrawlerGeometry, GridConfig, OccupancyGrid, Pose2, SonarReading};
 
 const RES: f64 = 0.05;
 
@@ -578,4 +578,73 @@ fn an_escape_ends_inside_the_traversable_cell() {
         assert!(matches!(explorer.next_command(&map, &pose), ExploreDecision::Move(_)));
         assert_ne!(explorer.mode(), explore::Mode::Escape);
     }
+}
+
+impl World {
+    /// What the default crawler's four sonars (front, left, back, right; on the body's edge) read
+    /// at the true `pose`: the distance along each axis to the first wall cell, 1 mm steps, up to
+    /// 4 m (no echo beyond).
+    fn sonar_readings(&self, pose: &Pose2) -> Vec<SonarReading> {
+        CrawlerGeometry::default()
+            .sonars
+            .iter()
+            .map(|mount| {
+                let sensor = pose.compose(&mount.robot_from_sensor);
+                let (s, c) = sensor.yaw_rad.sin_cos();
+                (0..4000)
+                    .map(|mm| mm as f64 * 0.001)
+                    .find(|r| {
+                        let (x, y) = (sensor.x_m + r * c, sensor.y_m + r * s);
+                        self.is_wall(Cell::new((x / RES).floor() as i32, (y / RES).floor() as i32))
+                    })
+                    .map_or(SonarReading::NoEcho, |range_m| SonarReading::Echo { range_m })
+            })
+            .collect()
+    }
+}
+
+/// Explores the two-room world on a perfect map while the estimate lags `offset_m` west of the
+/// truth (the robot is further east than it believes); returns the stop and the explorer.
+fn explore_with_estimate_off(sonar_stop_m: f64, offset_m: f64) -> (StopReason, Explorer) {
+    let world = World::two_rooms(8);
+    let pool = TilePool::new(64);
+    let mut map = OccupancyGrid::new(&GridConfig::default());
+    let mut explorer = Explorer::new(ExploreConfig { sonar_stop_m, ..ExploreConfig::default() });
+    let mounts = CrawlerGeometry::default().sonars;
+    let mut truth = Pose2::new(0.5, 0.6, 0.0);
+    for _ in 0..4000 {
+        world.sense(&mut map, &pool, &truth, 12);
+        let estimate = Pose2::new(truth.x_m - offset_m, truth.y_m, truth.yaw_rad);
+        explorer.sense(&mounts, &world.sonar_readings(&truth));
+        match explorer.next_command(&map, &estimate) {
+            ExploreDecision::Move(cmd) => {
+                let next = cmd.apply(&truth);
+                if world.collides(next.x_m, next.y_m, explorer.config().robot_radius_m) {
+                    explorer.report_collision();
+                } else {
+                    truth = next;
+                }
+            }
+            ExploreDecision::Stop(reason) => return (reason, explorer),
+        }
+    }
+    panic!("no stop within 4000 steps");
+}
+
+#[test]
+fn the_sonar_stop_keeps_a_robot_with_a_wrong_estimate_off_the_walls() {
+    // The estimate 25 cm behind the truth: paths that keep the estimate clear of the walls (13 cm
+    // of inflation, 30 cm of clearance where there is room) take the true body into the east
+    // walls (at step 28 without the stop). With the stop the robot keeps off them; it cannot
+    // finish exploring with such an estimate (frontiers it never gets nearer stay: no progress).
+    let (reason, explorer) = explore_with_estimate_off(0.0, 0.25);
+    assert_eq!(reason, StopReason::Collision, "without the sonar stop");
+    assert_eq!(explorer.sonar_stops(), 0);
+    let (reason, explorer) = explore_with_estimate_off(0.05, 0.25);
+    assert!(matches!(reason, StopReason::NoProgress { .. }), "with the sonar stop: {reason:?}");
+    assert!(explorer.sonar_stops() > 0);
+    // With a right estimate the stop never has to step in.
+    let (reason, explorer) = explore_with_estimate_off(0.05, 0.0);
+    assert!(matches!(reason, StopReason::Explored { .. }), "{reason:?}");
+    assert_eq!(explorer.sonar_stops(), 0);
 }

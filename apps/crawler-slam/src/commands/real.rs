@@ -95,6 +95,7 @@ pub fn run(args: RealArgs) -> Result<()> {
             let command = match &mut explorer {
                 Some(e) => {
                     let track = &session.filters[0];
+                    e.sense(&track.filter.geometry().sonars, session.latest_sonar());
                     match e.next_command(&track.filter.best_particle().map, &track.filter.estimate().mean) {
                         ExploreDecision::Move(c) => c,
                         ExploreDecision::Stop(reason) => return Ok(format!("exploration stopped: {reason}")),

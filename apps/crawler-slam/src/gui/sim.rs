@@ -242,16 +242,19 @@ impl SimApp {
                     None => planned,
                 })
             }
-            Driver::Explore(explorer) => match explorer.next_command(&track.filter.best_particle().map, &estimate) {
-                ExploreDecision::Move(command) => Some(command),
-                ExploreDecision::Stop(reason) => {
-                    self.snapshot.status = format!("exploration stopped: {reason}");
-                    if let Some(log) = &mut self.exploration {
-                        log.stop_reason = Some(reason.to_string());
+            Driver::Explore(explorer) => {
+                explorer.sense(&track.filter.geometry().sonars, self.session.latest_sonar());
+                match explorer.next_command(&track.filter.best_particle().map, &estimate) {
+                    ExploreDecision::Move(command) => Some(command),
+                    ExploreDecision::Stop(reason) => {
+                        self.snapshot.status = format!("exploration stopped: {reason}");
+                        if let Some(log) = &mut self.exploration {
+                            log.stop_reason = Some(reason.to_string());
+                        }
+                        None
                     }
-                    None
                 }
-            },
+            }
             Driver::Goal { pid, goal_m } => match pid.step(&estimate, *goal_m) {
                 Steer::Move(command) => Some(command),
                 Steer::Arrived => {
@@ -567,9 +570,9 @@ impl SimApp {
             .stop_reason
             .clone()
             .unwrap_or_else(|| format!("the viewer was closed while {doing}, after {steps} steps"));
-        let over_trail = if log.goal { 0 } else { explorer.map_or(0, |e| e.steps_over_trail()) };
+        let explorer = if log.goal { None } else { explorer.map(|e| &**e) };
         let start = self.plan.start;
-        Some(exploration_report(&self.session, start, &log.reachable, stop_reason, log.coverage.clone(), over_trail))
+        Some(exploration_report(&self.session, start, &log.reachable, stop_reason, log.coverage.clone(), explorer))
     }
 
     /// Whether the run is over for `--quit-after-steps` and `--screenshot`: that many steps, or
