@@ -100,7 +100,8 @@ pub struct ExploreConfig {
     /// or with the building "unreachable" (loop world, 36 seeds, mean explored: 0.715 with 1000
     /// commands of the current piece, 0.769 with 20000, 0.799 with the older pieces as the last
     /// resort, at 4, 4 and 5 collisions; `docs/experiments.md`). Steps over the trail
-    /// are not guarded (`guard_steps`: they cross mapped walls on purpose). When nothing can be
+    /// are not checked against the map (`guard_steps`: they cross mapped walls on purpose), only
+    /// by the sonar stop (`sonar_stop_m`). When nothing can be
     /// reached over the trail either, the stop reason is decided on the grid without it, so a
     /// building behind an arc across a door the robot passed longer ago still counts as isolated
     /// (a false "explored").
