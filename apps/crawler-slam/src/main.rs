@@ -5,6 +5,7 @@ mod commands;
 mod emulated_sim;
 mod evaluation;
 mod filter_spec;
+mod goal_drive;
 mod gui;
 mod output_paths;
 mod plots;

@@ -2,13 +2,13 @@
 //! filters; then executed through the session loop and evaluated. `sim` and `batch` share it.
 
 use anyhow::{Context, Result, bail};
-use explore::pid::{HeadingPid, Steer};
 use explore::{ExploreConfig, ExploreDecision, Explorer};
 use sim::{Operator, RouteConfig, SimCrawler, SimCrawlerConfig, Trajectory, World, generate_route};
 use slam_core::{CrawlerGeometry, FilterConfig, GridConfig, Pose2};
 
 use crate::evaluation::{EvaluationOptions, evaluate, reachable_free_points};
 use crate::filter_spec::{FilterSpec, parse_filter_spec};
+use crate::goal_drive::GoalDrive;
 use crate::recording::SessionRecorder;
 use crate::report::{ExplorationReport, RunReport};
 use crate::run_config::RunConfig;
@@ -36,9 +36,6 @@ pub const GRID_EVERY_STEPS: u64 = 20;
 
 /// Every how many steps the coverage curve of an exploration run is sampled.
 pub(crate) const COVERAGE_EVERY_STEPS: usize = 100;
-
-/// The stop reason of a drive to a goal that got there.
-pub(crate) const GOAL_ARRIVED: &str = "arrived: the estimate is within tolerance of the goal";
 
 /// Who decides the next command.
 #[derive(Debug, Clone, PartialEq)]
@@ -240,17 +237,17 @@ impl SimRunPlan {
                 exploration = Some(self.explore(&mut session, &mut explorer, &mut on_step)?);
             }
             Drive::Goal { x_m, y_m } => {
-                let mut pid = HeadingPid::new(ExploreConfig::default().pid);
+                let mut drive = GoalDrive::new((*x_m, *y_m));
                 let mut stop = format!("step budget of {} steps used up before reaching the goal", self.steps);
                 for _ in 0..self.steps {
                     let pose = session.filters[0].filter.estimate().mean;
-                    match pid.step(&pose, (*x_m, *y_m)) {
-                        Steer::Move(command) => {
+                    match drive.next_command(&pose, &self.geometry.sonars, session.latest_sonar()) {
+                        Ok(command) => {
                             session.step(command)?;
                             on_step();
                         }
-                        Steer::Arrived => {
-                            stop = GOAL_ARRIVED.into();
+                        Err(reason) => {
+                            stop = reason.into();
                             break;
                         }
                     }

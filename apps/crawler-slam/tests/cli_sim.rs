@@ -240,6 +240,28 @@ fn running_ate(run_dir: &std::path::Path) -> Vec<(usize, f64, f64)> {
     running
 }
 
+/// `sim --goal X,Y` drives straight at the point on the estimate: it arrives across open floor, and
+/// a wall in the way ends the drive at the sonar stop, without a collision (before the stop, the
+/// blocked drive pushed against the central block's south face for 36 collisions while its
+/// estimate slid on to "arrived").
+#[test]
+fn a_goal_drive_arrives_or_stops_short_of_a_wall_in_the_way() {
+    let world = repo("worlds/loop.toml");
+    let drive = |goal: &str| {
+        let goal = format!("--goal={goal}");
+        let r = report(&["sim", "--headless", "--world", world.to_str().unwrap(), goal.as_str(), "--seed", "1"], None);
+        r["exploration"].clone()
+    };
+    let open = drive("1.5,0.65");
+    assert!(open["stop_reason"].as_str().unwrap().starts_with("arrived"), "{open}");
+    assert_eq!(open["collisions"], 0, "{open}");
+    // From (0.65, 0.65) to the west room: the block's south face (y = 1.3) lies in the way.
+    let walled = drive("2.0,3.0");
+    assert!(walled["stop_reason"].as_str().unwrap().starts_with("blocked"), "{walled}");
+    assert_eq!(walled["collisions"], 0, "{walled}");
+    assert!(walled["steps"].as_u64().unwrap() < 100, "{walled}");
+}
+
 /// Issue 5's acceptance run on the loop world: `sim --explore --steps 6000 --seed 1`. Returns the
 /// report and the running ATE of the filter and of dead reckoning ([`running_ate`]).
 fn explore_loop_seed_1() -> (serde_json::Value, Vec<(usize, f64, f64)>) {

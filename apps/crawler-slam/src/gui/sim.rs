@@ -20,7 +20,6 @@
 use anyhow::{Context, Result};
 use crawler_io::WorldEdit;
 use eframe::egui;
-use explore::pid::{HeadingPid, Steer};
 use explore::{ExploreConfig, ExploreDecision, Explorer};
 use sim::{Operator, SimCrawler, Trajectory};
 use slam_core::angle::angle_diff_rad;
@@ -34,11 +33,12 @@ use super::pacing::Pacer;
 use super::scene::{MapCache, filter_views, refresh_filters, shape_view, sonar_views, world_image, world_view};
 use super::{FrameDriver, run_window};
 use crate::evaluation::{EvaluationOptions, evaluate, free_fraction, reachable_free_points};
+use crate::goal_drive::{GOAL_ARRIVED, GoalDrive};
 use crate::recording::SessionRecorder;
 use crate::report::ExplorationReport;
 use crate::run_output::write_run_folder;
 use crate::session::{CrawlerSource, Observation, Session};
-use crate::sim_run::{COVERAGE_EVERY_STEPS, Drive, GOAL_ARRIVED, GRID_EVERY_STEPS, SimRunPlan, exploration_report};
+use crate::sim_run::{COVERAGE_EVERY_STEPS, Drive, GRID_EVERY_STEPS, SimRunPlan, exploration_report};
 use crate::sim_source::SimSource;
 
 /// Largest correction the simulated operator adds to a planned step, metres (as in `sim_run`).
@@ -101,8 +101,8 @@ enum Driver {
     Trajectory { commands: Vec<MotionCommand>, next: usize, operator: Option<Operator> },
     /// The explorer on the first filter's map.
     Explore(Box<Explorer>),
-    /// The PID towards a point, on the first filter's estimate.
-    Goal { pid: HeadingPid, goal_m: (f64, f64) },
+    /// The PID towards a point, on the first filter's estimate, behind the sonar stop.
+    Goal(GoalDrive),
 }
 
 impl Driver {
@@ -115,7 +115,7 @@ impl Driver {
             }
             Driver::Explore(e) if e.is_on_trail() => "exploring (over its trail: nothing reachable without it)".into(),
             Driver::Explore(_) => "exploring".into(),
-            Driver::Goal { goal_m, .. } => format!("going to ({:.2}, {:.2})", goal_m.0, goal_m.1),
+            Driver::Goal(drive) => format!("going to ({:.2}, {:.2})", drive.goal_m.0, drive.goal_m.1),
         }
     }
 }
@@ -187,9 +187,7 @@ impl SimApp {
         let driver = match &plan.drive {
             Drive::Trajectory { open_loop } => trajectory_driver(&plan.trajectory, plan.start, plan.steps, *open_loop),
             Drive::Explore(config) => Driver::Explore(Box::new(explorer(config, &plan.geometry))),
-            Drive::Goal { x_m, y_m } => {
-                Driver::Goal { pid: HeadingPid::new(ExploreConfig::default().pid), goal_m: (*x_m, *y_m) }
-            }
+            Drive::Goal { x_m, y_m } => Driver::Goal(GoalDrive::new((*x_m, *y_m))),
         };
         let exploration = (!matches!(plan.drive, Drive::Trajectory { .. }))
             .then(|| ExplorationLog::start(&session.source.sim.crawler, matches!(plan.drive, Drive::Goal { .. })));
@@ -255,16 +253,24 @@ impl SimApp {
                     }
                 }
             }
-            Driver::Goal { pid, goal_m } => match pid.step(&estimate, *goal_m) {
-                Steer::Move(command) => Some(command),
-                Steer::Arrived => {
-                    self.snapshot.status = format!("arrived at ({:.2}, {:.2})", goal_m.0, goal_m.1);
-                    if let Some(log) = self.exploration.as_mut().filter(|log| log.goal) {
-                        log.stop_reason = Some(GOAL_ARRIVED.into());
+            Driver::Goal(drive) => {
+                let readings = self.session.latest_sonar();
+                match drive.next_command(&estimate, &track.filter.geometry().sonars, readings) {
+                    Ok(command) => Some(command),
+                    Err(reason) => {
+                        let (x, y) = drive.goal_m;
+                        self.snapshot.status = if reason == GOAL_ARRIVED {
+                            format!("arrived at ({x:.2}, {y:.2})")
+                        } else {
+                            format!("stopped short of ({x:.2}, {y:.2}): {reason}")
+                        };
+                        if let Some(log) = self.exploration.as_mut().filter(|log| log.goal) {
+                            log.stop_reason = Some(reason.into());
+                        }
+                        None
                     }
-                    None
                 }
-            },
+            }
         }
     }
 
@@ -419,8 +425,7 @@ impl SimApp {
                 other => self.driver = other,
             },
             UserEvent::GoTo { x_m, y_m } => {
-                let pid = HeadingPid::new(ExploreConfig::default().pid);
-                self.replace_driver(Driver::Goal { pid, goal_m: (x_m, y_m) }, "a go-to goal");
+                self.replace_driver(Driver::Goal(GoalDrive::new((x_m, y_m))), "a go-to goal");
                 self.exploration = Some(ExplorationLog::start(&self.session.source.sim.crawler, true));
                 self.snapshot.status = format!("driving to ({x_m:.2}, {y_m:.2}) on the first filter's estimate");
                 self.running = true;
@@ -452,7 +457,7 @@ impl SimApp {
     /// steps over the trail).
     fn replace_driver(&mut self, driver: Driver, replacement: &str) {
         let replaced = std::mem::replace(&mut self.driver, driver);
-        if !matches!(replaced, Driver::Explore(_) | Driver::Goal { .. }) {
+        if !matches!(replaced, Driver::Explore(_) | Driver::Goal(_)) {
             return;
         }
         if let Some(log) = self.exploration.as_mut().filter(|log| log.stop_reason.is_none()) {
@@ -540,8 +545,8 @@ impl SimApp {
                 planned_path: explorer.path().iter().map(to_m).collect(),
                 goal: explorer.goal().map(|c| to_m(&c)),
             },
-            Driver::Goal { goal_m, .. } => {
-                ExplorationView { available: true, goal: Some([goal_m.0, goal_m.1]), ..Default::default() }
+            Driver::Goal(drive) => {
+                ExplorationView { available: true, goal: Some([drive.goal_m.0, drive.goal_m.1]), ..Default::default() }
             }
             _ => match &self.last_explorer {
                 Some(explorer) => ExplorationView {

@@ -1,0 +1,72 @@
+//! A drive to a point (`sim --goal X,Y`, the viewer's go-to click): the seed's PID on the first
+//! filter's estimate, straight at the goal without planning, behind the explorer's sonar stop so
+//! that a wall in the way ends the drive instead of the robot running into it.
+
+use explore::ExploreConfig;
+use explore::pid::{HeadingPid, Steer};
+use explore::sonar_stop::SonarStop;
+use slam_core::{MotionCommand, Pose2, SonarMount, SonarReading};
+
+/// The stop reason of a drive whose estimate reached the goal.
+pub(crate) const GOAL_ARRIVED: &str = "arrived: the estimate is within tolerance of the goal";
+
+/// The stop reason of a drive that a sonar stopped.
+pub(crate) const GOAL_BLOCKED: &str =
+    "blocked: a sonar hears an obstacle within the stop distance in the direction of the goal";
+
+/// A drive to `goal_m` with the default PID and sonar stop ([`ExploreConfig::default`]).
+#[derive(Debug, Clone)]
+pub(crate) struct GoalDrive {
+    /// The goal, metres in the map frame.
+    pub goal_m: (f64, f64),
+    pid: HeadingPid,
+    stop: SonarStop,
+}
+
+impl GoalDrive {
+    /// A drive to `goal_m` that has not moved yet.
+    pub fn new(goal_m: (f64, f64)) -> Self {
+        let config = ExploreConfig::default();
+        Self { goal_m, pid: HeadingPid::new(config.pid), stop: SonarStop::new(config.sonar_stop_m) }
+    }
+
+    /// The next command from the estimated `pose` and the latest readings, or why the drive is
+    /// over ([`GOAL_ARRIVED`], [`GOAL_BLOCKED`]).
+    pub fn next_command(
+        &mut self,
+        pose: &Pose2,
+        mounts: &[SonarMount],
+        readings: &[SonarReading],
+    ) -> Result<MotionCommand, &'static str> {
+        self.stop.sense(mounts, readings);
+        match self.pid.step(pose, self.goal_m) {
+            Steer::Arrived => Err(GOAL_ARRIVED),
+            Steer::Move(cmd) if !self.stop.allows(&cmd) => Err(GOAL_BLOCKED),
+            Steer::Move(cmd) => Ok(cmd),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use slam_core::CrawlerGeometry;
+
+    #[test]
+    fn a_drive_ends_on_arrival_or_on_an_echo_in_the_way() {
+        let mounts = CrawlerGeometry::default().sonars;
+        let clear = [SonarReading::NoEcho; 4];
+        let mut wall_ahead = clear;
+        wall_ahead[0] = SonarReading::Echo { range_m: 0.06 };
+        // Facing the goal 1 m ahead: a step, unless the front sonar hears a wall 6 cm off.
+        let mut drive = GoalDrive::new((1.0, 0.0));
+        let cmd = drive.next_command(&Pose2::default(), &mounts, &clear).unwrap();
+        assert!(cmd.dx_m > 0.0, "{cmd:?}");
+        assert_eq!(drive.next_command(&Pose2::default(), &mounts, &wall_ahead), Err(GOAL_BLOCKED));
+        // An echo behind does not stop it; at the goal it has arrived.
+        let mut behind = clear;
+        behind[2] = SonarReading::Echo { range_m: 0.02 };
+        assert!(drive.next_command(&Pose2::default(), &mounts, &behind).is_ok());
+        assert_eq!(drive.next_command(&Pose2::new(1.0, 0.0, 0.0), &mounts, &clear), Err(GOAL_ARRIVED));
+    }
+}
