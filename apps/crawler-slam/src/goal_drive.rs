@@ -10,9 +10,9 @@ use slam_core::{MotionCommand, Pose2, SonarMount, SonarReading};
 /// The stop reason of a drive whose estimate reached the goal.
 pub(crate) const GOAL_ARRIVED: &str = "arrived: the estimate is within tolerance of the goal";
 
-/// The stop reason of a drive that a sonar stopped.
+/// The stop reason of a drive that the sonar stop ended.
 pub(crate) const GOAL_BLOCKED: &str =
-    "blocked: a sonar hears an obstacle within the stop distance in the direction of the goal";
+    "blocked: two readings in a row put an echo within the sonar stop distance of the next step to the goal";
 
 /// A drive to `goal_m` with the default PID and sonar stop ([`ExploreConfig::default`]).
 #[derive(Debug, Clone)]
@@ -21,17 +21,21 @@ pub(crate) struct GoalDrive {
     pub goal_m: (f64, f64),
     pid: HeadingPid,
     stop: SonarStop,
+    /// The last step was refused: the drive stood still to listen again.
+    refused: bool,
 }
 
 impl GoalDrive {
     /// A drive to `goal_m` that has not moved yet.
     pub fn new(goal_m: (f64, f64)) -> Self {
         let config = ExploreConfig::default();
-        Self { goal_m, pid: HeadingPid::new(config.pid), stop: SonarStop::new(config.sonar_stop_m) }
+        Self { goal_m, pid: HeadingPid::new(config.pid), stop: SonarStop::new(config.sonar_stop_m), refused: false }
     }
 
-    /// The next command from the estimated `pose` and the latest readings, or why the drive is
-    /// over ([`GOAL_ARRIVED`], [`GOAL_BLOCKED`]).
+    /// The next command from the estimated `pose` and the readings taken there, or why the drive
+    /// is over ([`GOAL_ARRIVED`], [`GOAL_BLOCKED`]). A step the sonar stop refuses becomes a
+    /// standstill (the sonars listen again: one random echo does not end the drive); refused again
+    /// on the next readings, the drive ends.
     pub fn next_command(
         &mut self,
         pose: &Pose2,
@@ -41,8 +45,17 @@ impl GoalDrive {
         self.stop.sense(mounts, readings);
         match self.pid.step(pose, self.goal_m) {
             Steer::Arrived => Err(GOAL_ARRIVED),
-            Steer::Move(cmd) if !self.stop.allows(&cmd) => Err(GOAL_BLOCKED),
-            Steer::Move(cmd) => Ok(cmd),
+            Steer::Move(cmd) if !self.stop.allows(&cmd) => {
+                if std::mem::replace(&mut self.refused, true) {
+                    Err(GOAL_BLOCKED)
+                } else {
+                    Ok(MotionCommand::new(0.0, 0.0, 0.0))
+                }
+            }
+            Steer::Move(cmd) => {
+                self.refused = false;
+                Ok(cmd)
+            }
         }
     }
 }
@@ -58,11 +71,19 @@ mod tests {
         let clear = [SonarReading::NoEcho; 4];
         let mut wall_ahead = clear;
         wall_ahead[0] = SonarReading::Echo { range_m: 0.06 };
-        // Facing the goal 1 m ahead: a step, unless the front sonar hears a wall 6 cm off.
+        // Facing the goal 1 m ahead: a step, unless the front sonar hears a wall 6 cm off: then it
+        // stands still once, and ends on the second reading in a row.
         let mut drive = GoalDrive::new((1.0, 0.0));
         let cmd = drive.next_command(&Pose2::default(), &mounts, &clear).unwrap();
         assert!(cmd.dx_m > 0.0, "{cmd:?}");
+        let still = MotionCommand::new(0.0, 0.0, 0.0);
+        assert_eq!(drive.next_command(&Pose2::default(), &mounts, &wall_ahead), Ok(still));
         assert_eq!(drive.next_command(&Pose2::default(), &mounts, &wall_ahead), Err(GOAL_BLOCKED));
+        // A single stray echo: one standstill, then on.
+        let mut drive = GoalDrive::new((1.0, 0.0));
+        assert_eq!(drive.next_command(&Pose2::default(), &mounts, &wall_ahead), Ok(still));
+        assert!(drive.next_command(&Pose2::default(), &mounts, &clear).unwrap().dx_m > 0.0);
+        assert_eq!(drive.next_command(&Pose2::default(), &mounts, &wall_ahead), Ok(still));
         // An echo behind does not stop it; at the goal it has arrived.
         let mut behind = clear;
         behind[2] = SonarReading::Echo { range_m: 0.02 };

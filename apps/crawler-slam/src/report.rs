@@ -77,8 +77,9 @@ pub struct ExplorationReport {
     /// Commands issued while the explorer planned over its own trail because nothing was
     /// reachable without it (0 when driving to a goal).
     pub steps_over_trail: u64,
-    /// Translations the explorer's sonar stop refused because a sonar heard an obstacle within
-    /// the stop distance in the direction of travel (0 when driving to a goal).
+    /// Decisions whose translation the explorer's sonar stop refused (a sonar heard an echo that the
+    /// step would have come within the stop distance of); each became a new search or a turn on
+    /// the spot, so these are not among `steps` (0 when driving to a goal).
     pub sonar_stops: u64,
     /// `(step, explored_fraction)` every 100 steps.
     pub coverage: Vec<(usize, f64)>,
@@ -128,7 +129,7 @@ impl RunReport {
         );
         if let Some(e) = &self.exploration {
             out += &format!(
-                "exploration: {} | explored {:.1}% of the reachable free space | {} steps ({} over its trail, {} refused by the sonar stop), {:.1} m, {} collisions\n",
+                "exploration: {} | explored {:.1}% of the reachable free space | {} steps ({} over its trail; {} translations refused by the sonar stop), {:.1} m, {} collisions\n",
                 e.stop_reason,
                 100.0 * e.explored_fraction,
                 e.steps,

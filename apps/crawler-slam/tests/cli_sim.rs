@@ -319,7 +319,7 @@ fn exploring_the_loop_mostly_stops_by_itself_and_without_collisions() {
     let mut runs: Vec<PathBuf> = std::fs::read_dir(out.join("runs")).unwrap().map(|e| e.unwrap().path()).collect();
     runs.sort();
     assert_eq!(runs.len(), 8);
-    let (mut collided, mut fractions, mut over_budget) = (0, Vec::new(), 0);
+    let (mut collided, mut fractions, mut over_budget, mut sonar_stops) = (0, Vec::new(), 0, 0);
     for run_dir in &runs {
         let r: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(run_dir.join("report.json")).unwrap()).unwrap();
@@ -331,7 +331,7 @@ fn exploring_the_loop_mostly_stops_by_itself_and_without_collisions() {
         over_budget += usize::from(budget);
         // Reported, and a part of the commands.
         assert!(e["steps_over_trail"].as_u64().unwrap() < e["steps"].as_u64().unwrap(), "{e}");
-        assert!(e["sonar_stops"].as_u64().unwrap() < e["steps"].as_u64().unwrap(), "{e}");
+        sonar_stops += e["sonar_stops"].as_u64().unwrap();
         collided += usize::from(e["collisions"].as_u64().unwrap() > 0);
         fractions.push(e["explored_fraction"].as_f64().unwrap());
         // In the first few hundred steps dead reckoning can be as good or better, by up to 5.9 cm
@@ -347,6 +347,8 @@ fn exploring_the_loop_mostly_stops_by_itself_and_without_collisions() {
     fractions.sort_by(f64::total_cmp);
     assert!(over_budget <= 1, "{over_budget} of 8 runs used up the step budget");
     assert!(collided <= 1, "{collided} of 8 runs collided");
+    // The sonar stop is wired in: it refuses steps in some runs (seed 6 walked into a wall before).
+    assert!(sonar_stops > 0, "the sonar stop never acted");
     assert!(fractions[4] >= 0.8, "explored fractions {fractions:?}");
 }
 

@@ -80,7 +80,9 @@ pub struct ExploreConfig {
     /// A goal is set aside at most this many times before it is given up for good (default 3).
     pub max_set_aside_rounds: u32,
     /// When no frontier can be reached, turn on the spot this many times (each `pid.max_turn_rad`)
-    /// before stopping: the sonars look again at what blocks the way (default 24, two turns).
+    /// before stopping: the sonars look again at what blocks the way (default 24, a full turn).
+    /// The same bound ends a run whose translations the sonar stop refuses this many times in a
+    /// row (`StopReason::SonarBlocked`).
     pub blocked_look_arounds: u32,
     /// When no frontier can be reached, frontiers whose unexplored region behind them is enclosed
     /// and smaller than this are pockets, not unexplored space (default 200 cells, 0.5 m2 at 5 cm):
@@ -126,8 +128,9 @@ pub struct ExploreConfig {
     /// The sonars as a bumper ([`crate::sonar_stop`]; metres, default 0.05, 0 disables): a
     /// translation that would bring the body nearer than this to an echo heard in the direction of
     /// travel is not taken, on the trail and in escapes too; the explorer searches again, and if
-    /// the fresh plan's first step is refused as well, turns on the spot. Needs the readings
-    /// through [`Explorer::sense`] before each [`Explorer::next_command`].
+    /// the fresh plan's first step is refused as well, turns on the spot; `blocked_look_arounds`
+    /// refusals in a row stop the run. Needs the readings through [`Explorer::sense`] before each
+    /// [`Explorer::next_command`].
     pub sonar_stop_m: f64,
     /// Paths keep this far beyond the inflation from mapped walls where there is room, metres
     /// (default 0.3; 0: shortest paths along the inflation): crossing a cell at the inflation's
@@ -250,6 +253,13 @@ pub enum StopReason {
     /// The robot's cell is inside an inflated obstacle and no traversable cell can be reached from
     /// it over cells that lean free.
     Trapped,
+    /// The sonar stop refused every translation for a whole turn on the spot
+    /// (`blocked_look_arounds` decisions in a row): the sonars hear obstacles wherever the plans
+    /// lead, which the map does not show where the estimate puts them.
+    SonarBlocked {
+        /// Decisions in a row whose translation was refused.
+        refusals: u32,
+    },
 }
 
 impl std::fmt::Display for StopReason {
@@ -273,6 +283,10 @@ impl std::fmt::Display for StopReason {
             StopReason::Trapped => {
                 write!(f, "trapped inside an inflated obstacle with no way to free space")
             }
+            StopReason::SonarBlocked { refusals } => write!(
+                f,
+                "blocked: the sonar stop refused the planned translation {refusals} times in a row, turning on the spot"
+            ),
         }
     }
 }
@@ -370,8 +384,12 @@ pub struct Explorer {
     guarded_steps: u64,
     /// The latest sonar readings, as a bumper.
     sonar_stop: SonarStop,
-    /// Translations refused by the sonar stop.
+    /// Decisions whose translation the sonar stop refused.
     sonar_stops: u64,
+    /// Decisions in a row whose translation the sonar stop refused, and whether the current one
+    /// was refused already (counted once).
+    refusals_in_a_row: u32,
+    refused_now: bool,
     /// The cells the estimated pose has stood on.
     trail: Trail,
     /// Planning over the trail, because nothing was reachable without it.
@@ -410,6 +428,8 @@ impl Explorer {
             blocked_looks: 0,
             guarded_steps: 0,
             sonar_stops: 0,
+            refusals_in_a_row: 0,
+            refused_now: false,
             trail: Trail::new(),
             on_trail: false,
             on_whole_trail: false,
@@ -428,15 +448,32 @@ impl Explorer {
         self.collision = true;
     }
 
-    /// Hands the explorer the latest sonar readings (one per mount) for its sonar stop
-    /// ([`ExploreConfig::sonar_stop_m`]); call it before each [`Explorer::next_command`]. Until it
-    /// is called the stop hears nothing.
+    /// Hands the explorer the sonar readings taken at `pose` (one per mount) for its sonar stop
+    /// ([`ExploreConfig::sonar_stop_m`]); call it before each [`Explorer::next_command`]. The
+    /// readings serve that one decision: without a call before the next, the stop hears nothing.
     pub fn sense(&mut self, mounts: &[SonarMount], readings: &[SonarReading]) {
         self.sonar_stop.sense(mounts, readings);
     }
 
     /// The next command from the estimated `map` and `pose`, or the reason to stop.
     pub fn next_command(&mut self, map: &OccupancyGrid, pose: &Pose2) -> ExploreDecision {
+        if self.stopped.is_none() && self.refusals_in_a_row >= self.config.blocked_look_arounds.max(1) {
+            self.sonar_stop.forget();
+            return self.stop(StopReason::SonarBlocked { refusals: self.refusals_in_a_row });
+        }
+        self.refused_now = false;
+        let decision = self.decide(map, pose);
+        self.sonar_stop.forget();
+        if self.refused_now {
+            self.sonar_stops += 1;
+            self.refusals_in_a_row += 1;
+        } else if matches!(decision, ExploreDecision::Move(cmd) if cmd.dx_m != 0.0 || cmd.dy_m != 0.0) {
+            self.refusals_in_a_row = 0;
+        }
+        decision
+    }
+
+    fn decide(&mut self, map: &OccupancyGrid, pose: &Pose2) -> ExploreDecision {
         if let Some(reason) = self.stopped {
             return ExploreDecision::Stop(reason);
         }
@@ -551,8 +588,9 @@ impl Explorer {
         self.guarded_steps
     }
 
-    /// Translations refused so far because a sonar heard an obstacle within the stop distance in
-    /// the direction of travel ([`ExploreConfig::sonar_stop_m`]).
+    /// Decisions so far whose translation the sonar stop refused (a sonar heard an echo that the
+    /// step would have come within the stop distance of; [`ExploreConfig::sonar_stop_m`]); each
+    /// became a new search or a turn on the spot.
     pub fn sonar_stops(&self) -> u64 {
         self.sonar_stops
     }
@@ -604,7 +642,7 @@ impl Explorer {
     /// next time.
     fn emit(&mut self, cmd: MotionCommand) -> ExploreDecision {
         if !self.sonar_stop.allows(&cmd) {
-            self.sonar_stops += 1;
+            self.refused_now = true;
             return self.look_around();
         }
         self.issue(cmd)
@@ -722,7 +760,7 @@ impl Explorer {
     /// the current map does (see [`Explorer::step_is_clear`]). Counts the refusal.
     fn step_allowed(&mut self, map: &OccupancyGrid, pose: &Pose2, cmd: &MotionCommand) -> bool {
         if !self.sonar_stop.allows(cmd) {
-            self.sonar_stops += 1;
+            self.refused_now = true;
             return false;
         }
         if !self.step_is_clear(map, pose, cmd) {

@@ -24,7 +24,7 @@
 //! ```
 //! use explore::{ExploreConfig, ExploreDecision, Explorer};
 //! use slam_core::tile::TilePool;
-//! use slam_core::{Cell, GridConfig, OccupancyGrid, Pose2};
+//! use slam_core::{Cell, CrawlerGeometry, GridConfig, OccupancyGrid, Pose2, SonarReading};
 //!
 //! // A 1 m x 1 m free square walled in, fully mapped except a strip of unknown at its east end.
 //! let pool = TilePool::new(16);
@@ -39,6 +39,9 @@
 //! }
 //! let mut explorer = Explorer::new(ExploreConfig::default());
 //! let pose = Pose2::new(0.2, 0.5, 0.0);
+//! // What the sonars hear now, for the sonar stop: nothing ahead within range, a wall behind.
+//! let readings = [SonarReading::NoEcho, SonarReading::NoEcho, SonarReading::Echo { range_m: 0.12 }, SonarReading::NoEcho];
+//! explorer.sense(&CrawlerGeometry::default().sonars, &readings);
 //! match explorer.next_command(&map, &pose) {
 //!     ExploreDecision::Move(cmd) => assert!(cmd.dx_m > 0.0), // heads east, to the unknown strip
 //!     ExploreDecision::Stop(reason) => panic!("stopped: {reason}"),

@@ -71,6 +71,11 @@ impl SonarStop {
         })
     }
 
+    /// Forgets the readings: until the next [`SonarStop::sense`] it hears nothing.
+    pub fn forget(&mut self) {
+        self.echoes.clear();
+    }
+
     /// The nearest echo heard, in metres from its sensor.
     pub fn nearest_echo_m(&self) -> Option<f64> {
         self.echoes.iter().map(|e| e.range_m).min_by(f64::total_cmp)

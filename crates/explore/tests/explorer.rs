@@ -648,3 +648,39 @@ fn the_sonar_stop_keeps_a_robot_with_a_wrong_estimate_off_the_walls() {
     assert!(matches!(reason, StopReason::Explored { .. }), "{reason:?}");
     assert_eq!(explorer.sonar_stops(), 0);
 }
+
+#[test]
+fn translations_refused_for_a_whole_turn_stop_the_run_as_sonar_blocked() {
+    // Inside the west wall's inflation, so the explorer escapes east; the sonars hear echoes 2 cm
+    // off on every side (what a robot boxed in by obstacles missing from the map would hear):
+    // every translation is refused, the explorer turns instead, and after a full turn of refusals
+    // (`blocked_look_arounds`, 24) it stops and says why.
+    let world = World::two_rooms(8);
+    let pool = TilePool::new(16);
+    let mut map = OccupancyGrid::new(&GridConfig::default());
+    let pose = Pose2::new(0.12, 0.6, 0.0);
+    world.sense(&mut map, &pool, &pose, 12);
+    let mut explorer = Explorer::new(ExploreConfig::default());
+    let mounts = CrawlerGeometry::default().sonars;
+    let boxed_in = [SonarReading::Echo { range_m: 0.02 }; 4];
+    let mut turns = 0;
+    let reason = loop {
+        explorer.sense(&mounts, &boxed_in);
+        match explorer.next_command(&map, &pose) {
+            ExploreDecision::Move(cmd) => {
+                assert!(cmd.dx_m == 0.0 && cmd.dy_m == 0.0, "a translation got through: {cmd:?}");
+                turns += 1;
+                assert!(turns <= 24, "no stop after {turns} refusals");
+            }
+            ExploreDecision::Stop(reason) => break reason,
+        }
+    };
+    assert_eq!(reason, StopReason::SonarBlocked { refusals: 24 });
+    assert_eq!((turns, explorer.sonar_stops()), (24, 24));
+    // Without readings the stop hears nothing: the same explorer config escapes east at once.
+    let mut explorer = Explorer::new(ExploreConfig::default());
+    explorer.sense(&mounts, &boxed_in);
+    let _ = explorer.next_command(&map, &pose);
+    let ExploreDecision::Move(cmd) = explorer.next_command(&map, &pose) else { panic!("expected a move") };
+    assert!(cmd.dx_m > 0.0, "the readings of the previous decision were used again: {cmd:?}");
+}

@@ -136,6 +136,9 @@ struct SimApp {
     snapshot: Snapshot,
     /// The composed odometry of moves made without a measurement since the last one.
     pending: Option<MotionCommand>,
+    /// The crawler moved without a measurement, or the world was edited, since the last measured
+    /// step: the last readings no longer hold for the sonar stop, which then reads afresh.
+    readings_stale: bool,
     pacer: Pacer,
     world_image: Arc<MapImage>,
     /// The explorer of the last exploration, kept to show its frontiers after it stopped.
@@ -211,6 +214,7 @@ impl SimApp {
             viewer,
             snapshot,
             pending: None,
+            readings_stale: false,
             pacer: Pacer::default(),
             world_image,
             last_explorer: None,
@@ -228,6 +232,13 @@ impl SimApp {
     /// The driver's next command, or `None` when it is done (it then says why in the status).
     fn next_command(&mut self) -> Option<MotionCommand> {
         let truth = self.session.source.sim.crawler.true_pose();
+        // What the sonars hear now, for the sonar stop of explorations and goal drives (read afresh,
+        // without filtering, when the last measured step's readings no longer hold).
+        let readings = if self.readings_stale && matches!(self.driver, Driver::Explore(_) | Driver::Goal(_)) {
+            self.crawler().read_sonars()
+        } else {
+            self.session.latest_sonar().to_vec()
+        };
         let track = &self.session.filters[0];
         let estimate = track.filter.estimate().mean;
         match &mut self.driver {
@@ -241,7 +252,7 @@ impl SimApp {
                 })
             }
             Driver::Explore(explorer) => {
-                explorer.sense(&track.filter.geometry().sonars, self.session.latest_sonar());
+                explorer.sense(&track.filter.geometry().sonars, &readings);
                 match explorer.next_command(&track.filter.best_particle().map, &estimate) {
                     ExploreDecision::Move(command) => Some(command),
                     ExploreDecision::Stop(reason) => {
@@ -253,24 +264,21 @@ impl SimApp {
                     }
                 }
             }
-            Driver::Goal(drive) => {
-                let readings = self.session.latest_sonar();
-                match drive.next_command(&estimate, &track.filter.geometry().sonars, readings) {
-                    Ok(command) => Some(command),
-                    Err(reason) => {
-                        let (x, y) = drive.goal_m;
-                        self.snapshot.status = if reason == GOAL_ARRIVED {
-                            format!("arrived at ({x:.2}, {y:.2})")
-                        } else {
-                            format!("stopped short of ({x:.2}, {y:.2}): {reason}")
-                        };
-                        if let Some(log) = self.exploration.as_mut().filter(|log| log.goal) {
-                            log.stop_reason = Some(reason.into());
-                        }
-                        None
+            Driver::Goal(drive) => match drive.next_command(&estimate, &track.filter.geometry().sonars, &readings) {
+                Ok(command) => Some(command),
+                Err(reason) => {
+                    let (x, y) = drive.goal_m;
+                    self.snapshot.status = if reason == GOAL_ARRIVED {
+                        format!("arrived at ({x:.2}, {y:.2})")
+                    } else {
+                        format!("stopped short of ({x:.2}, {y:.2}): {reason}")
+                    };
+                    if let Some(log) = self.exploration.as_mut().filter(|log| log.goal) {
+                        log.stop_reason = Some(reason.into());
                     }
+                    None
                 }
-            }
+            },
         }
     }
 
@@ -300,6 +308,7 @@ impl SimApp {
             None => command,
         };
         let collided = self.session.step(odometry)?.collided;
+        self.readings_stale = false;
         if let Driver::Explore(explorer) = &mut self.driver {
             if collided {
                 explorer.report_collision();
@@ -320,6 +329,7 @@ impl SimApp {
     fn unmeasured_move(&mut self, command: MotionCommand) {
         let outcome = self.crawler().execute(command);
         self.session.source.pending_collided |= outcome.collided;
+        self.readings_stale = true;
         self.pending = Some(match self.pending {
             Some(p) => compose(&p, &command),
             None => command,
@@ -436,6 +446,7 @@ impl SimApp {
                 match open {
                     Some(open) => {
                         self.crawler().world_mut().set_door_open(&id, !open)?;
+                        self.readings_stale = true;
                         self.snapshot.status = format!("door {id} {}", if open { "closed" } else { "opened" });
                         self.record_world_edit(WorldEdit::Door { id, open: !open })?;
                     }
@@ -444,6 +455,7 @@ impl SimApp {
             }
             UserEvent::MoveObstacle { id, x_m, y_m } => {
                 if self.move_obstacle(&id, x_m, y_m) {
+                    self.readings_stale = true;
                     self.record_world_edit(WorldEdit::Obstacle { id, x_m, y_m })?;
                 }
             }
