@@ -107,7 +107,19 @@ fn killing_real_mid_run_leaves_a_readable_recording() {
         .spawn()
         .unwrap();
     let mut child = Killed(child);
-    std::thread::sleep(Duration::from_millis(1500));
+    // Kill it once it has flushed steps (it flushes after every step): the file exists and has
+    // grown since it was first seen. A fixed sleep failed on a loaded machine (nothing written
+    // yet after 1.5 s).
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let size = || std::fs::metadata(&rec).map_or(0, |m| m.len());
+    while size() == 0 && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let first = size();
+    while size() <= first && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(200));
     child.0.kill().unwrap(); // SIGKILL: no chance to finish the file
     child.0.wait().unwrap();
     let (o, replayed) = replay(&rec);
