@@ -211,14 +211,20 @@ fn collisions_and_the_step_budget_stop_with_their_reason() {
     assert_eq!(explorer.next_command(&map, &pose), ExploreDecision::Stop(StopReason::Collision));
 }
 
-#[test]
-fn a_pose_inside_an_inflated_obstacle_first_escapes_to_free_space() {
+/// The two-room world mapped from a pose 7 cm from the west wall's face, inside its 13 cm
+/// inflation: the world, the map and the pose.
+fn inside_the_west_walls_inflation() -> (World, OccupancyGrid, Pose2) {
     let world = World::two_rooms(8);
     let pool = TilePool::new(16);
     let mut map = OccupancyGrid::new(&GridConfig::default());
-    // 7 cm from the west wall's face: inside its 13 cm inflation.
     let pose = Pose2::new(0.12, 0.6, 0.0);
     world.sense(&mut map, &pool, &pose, 12);
+    (world, map, pose)
+}
+
+#[test]
+fn a_pose_inside_an_inflated_obstacle_first_escapes_to_free_space() {
+    let (world, map, pose) = inside_the_west_walls_inflation();
     let mut explorer = Explorer::new(ExploreConfig::default());
     let ExploreDecision::Move(cmd) = explorer.next_command(&map, &pose) else {
         panic!("expected a move");
@@ -655,11 +661,7 @@ fn translations_refused_for_a_whole_turn_stop_the_run_as_sonar_blocked() {
     // off on every side (what a robot boxed in by obstacles missing from the map would hear):
     // every translation is refused, the explorer turns instead, and after a full turn of refusals
     // (`blocked_look_arounds`, 24) it stops and says why.
-    let world = World::two_rooms(8);
-    let pool = TilePool::new(16);
-    let mut map = OccupancyGrid::new(&GridConfig::default());
-    let pose = Pose2::new(0.12, 0.6, 0.0);
-    world.sense(&mut map, &pool, &pose, 12);
+    let (_, map, pose) = inside_the_west_walls_inflation();
     let mut explorer = Explorer::new(ExploreConfig::default());
     let mounts = CrawlerGeometry::default().sonars;
     let boxed_in = [SonarReading::Echo { range_m: 0.02 }; 4];
