@@ -7,6 +7,10 @@
 //! - the grid clamps log-odds to [-2, 3.5] (see [`GridConfig`](crate::GridConfig)), so a wall never
 //!   sinks so deep that a wrong free cone erases it for good, and one that was erased comes back
 //!   after two hits;
+//! - an arc cell the map has seen free again and again gains a quarter of the occupied evidence
+//!   (`known_free_arc_factor`, `known_free_log_odds`): the echo more likely came from the arc's
+//!   other cells, so an oblique wall's wide arc does not paint a band of occupied cells into the
+//!   free space in front of it;
 //! - free updates can be limited to the cone's axis (`free_cone_fraction`), for sonars that miss
 //!   walls seen at a glancing angle (specular reflection). The default clears the whole cone: the
 //!   simulated sonar returns the nearest echo inside its cone, so everything short of it is free.
@@ -39,6 +43,18 @@ pub struct InverseSonarConfig {
     pub free_cone_fraction: f64,
     /// How far a no-echo reading clears along the axis, in metres (default 1.0; 0 disables).
     pub no_echo_clear_m: f64,
+    /// Share of `occupied_log_odds` that an arc cell gains when the map already holds it for
+    /// free, below `known_free_log_odds` (0..=1, default 0.25; 1 gives every arc cell the same).
+    /// The echo came from somewhere on the arc; a cell seen free again and again is the least
+    /// likely place, so the evidence goes mostly to the arc's unknown and occupied cells, and an
+    /// oblique wall's arc does not paint occupied cells into the free space in front of it. Over
+    /// 36 loop explorations: +0.059 explored (SE 0.015), median ATE 0.248 m against 0.275 m
+    /// (`docs/experiments.md`, "Arc evidence for known-free cells").
+    pub known_free_arc_factor: f64,
+    /// Log-odds below which an arc cell counts as known free for `known_free_arc_factor`
+    /// (default -1.6, p = 0.17: four free readings from unknown). A wall cell cleared by a stray
+    /// reading or two stays above it and is restored at the full rate.
+    pub known_free_log_odds: f64,
 }
 
 impl Default for InverseSonarConfig {
@@ -49,6 +65,8 @@ impl Default for InverseSonarConfig {
             obstacle_depth_m: 0.08,
             free_cone_fraction: 1.0,
             no_echo_clear_m: 1.0,
+            known_free_arc_factor: 0.25,
+            known_free_log_odds: -1.6,
         }
     }
 }
@@ -57,6 +75,8 @@ impl Default for InverseSonarConfig {
 #[derive(Debug, Clone)]
 pub struct InverseSonarModel {
     occupied: i16,
+    occupied_if_free: i16,
+    known_free_below: i16,
     free: i16,
     half_depth_m: f64,
     free_cone_fraction: f64,
@@ -68,6 +88,10 @@ impl InverseSonarModel {
     pub fn new(config: &InverseSonarConfig) -> Self {
         Self {
             occupied: log_odds_to_steps(config.occupied_log_odds as f32),
+            occupied_if_free: log_odds_to_steps(
+                (config.occupied_log_odds * config.known_free_arc_factor.clamp(0.0, 1.0)) as f32,
+            ),
+            known_free_below: log_odds_to_steps(config.known_free_log_odds as f32),
             free: log_odds_to_steps(config.free_log_odds as f32),
             half_depth_m: 0.5 * config.obstacle_depth_m,
             free_cone_fraction: config.free_cone_fraction.clamp(0.0, 1.0),
@@ -78,7 +102,8 @@ impl InverseSonarModel {
     /// Integrates one reading taken by a sensor at `world_from_sensor` into `grid`.
     ///
     /// Every cell whose centre lies inside the cone is considered once: on the arc
-    /// `|r - z| <= depth/2` it gains `occupied_log_odds`; short of it (`r < z - depth/2`) and within
+    /// `|r - z| <= depth/2` it gains `occupied_log_odds` (times `known_free_arc_factor` when it
+    /// held less than `known_free_log_odds` before this reading); short of it (`r < z - depth/2`) and within
     /// the free part of the cone it gains `free_log_odds`; beyond the arc nothing changes. A no-echo
     /// reading only clears, up to `no_echo_clear_m`.
     pub fn integrate(
@@ -139,8 +164,10 @@ impl InverseSonarModel {
             reach_sq: reach_m * reach_m,
             arc_start_sq: if arc_start_m <= 0.0 { -1.0 } else { arc_start_m * arc_start_m },
             occupied: self.occupied,
+            occupied_if_free: self.occupied_if_free,
             free: self.free,
         };
+        let free_below_steps = self.known_free_below;
         // Cones narrower than a half plane (every sonar) are cut into runs row by row; wider ones
         // go cell by cell, as do the rare rows the cut cannot decide (`ConeRows::runs`).
         let rows = (half < ConeRows::MAX_HALF_OPENING_RAD).then(|| {
@@ -163,9 +190,13 @@ impl InverseSonarModel {
                     }
                     None => {
                         for ix in min.ix..=max.ix {
-                            let delta = test.delta(ix, dy);
+                            let cell = Cell::new(ix, iy);
+                            let mut delta = test.delta(ix, dy);
+                            if delta == test.occupied && grid.log_odds(cell) < steps_to_log_odds(free_below_steps) {
+                                delta = test.occupied_if_free;
+                            }
                             if delta != 0 {
-                                grid.add_log_odds(Cell::new(ix, iy), steps_to_log_odds(delta), pool);
+                                grid.add_log_odds(cell, steps_to_log_odds(delta), pool);
                             }
                         }
                     }
@@ -188,7 +219,12 @@ impl InverseSonarModel {
                 for &(row, run) in band {
                     if run.first <= col1 && run.last >= col0 {
                         let (first, last) = (run.first.max(col0) - col0, run.last.min(col1) - col0);
-                        tile.add_run(row, first as usize, last as usize, run.delta);
+                        let (first, last) = (first as usize, last as usize);
+                        if run.delta == run.delta_if_free {
+                            tile.add_run(row, first, last, run.delta);
+                        } else {
+                            tile.add_run_unless_free(row, first, last, run.delta, free_below_steps, run.delta_if_free);
+                        }
                     }
                 }
             }
@@ -214,6 +250,8 @@ struct ConeCellTest {
     /// arc reaches back to the sensor.
     arc_start_sq: f64,
     occupied: i16,
+    /// `occupied` for a cell the map marks free.
+    occupied_if_free: i16,
     free: i16,
 }
 
@@ -277,10 +315,17 @@ struct CellRun {
     first: i32,
     last: i32,
     delta: i16,
+    /// The increment of the run's cells that the map marks free.
+    delta_if_free: i16,
 }
 
 impl CellRun {
-    const EMPTY: Self = Self { first: 0, last: -1, delta: 0 };
+    const EMPTY: Self = Self { first: 0, last: -1, delta: 0, delta_if_free: 0 };
+
+    /// An arc run: occupied evidence, less of it for cells known free.
+    fn arc(test: &ConeCellTest, first: i32, last: i32) -> Self {
+        Self { first, last, delta: test.occupied, delta_if_free: test.occupied_if_free }
+    }
 }
 
 /// Cuts a row of a cone narrower than a half plane into at most three runs (occupied, free,
@@ -356,16 +401,16 @@ impl<'a> ConeRows<'a> {
         }
         let (k0, k1) = self.chord_cells(t.arc_start_sq, dy, |ix| t.short_of_arc(ix, dy));
         if k0 > k1 {
-            runs[0] = CellRun { first: i0, last: i1, delta: t.occupied };
+            runs[0] = CellRun::arc(t, i0, i1);
             return Some(runs);
         }
         let (f0, f1) = match &self.free_wedge {
             Some(edges) => self.wedge_cells(edges, dy, |ix| t.in_free_wedge(ix, dy))?,
             None => (i0, i1),
         };
-        runs[0] = CellRun { first: i0, last: i1.min(k0 - 1), delta: t.occupied };
-        runs[1] = CellRun { first: i0.max(k0).max(f0), last: i1.min(k1).min(f1), delta: t.free };
-        runs[2] = CellRun { first: i0.max(k1 + 1), last: i1, delta: t.occupied };
+        runs[0] = CellRun::arc(t, i0, i1.min(k0 - 1));
+        runs[1] = CellRun { first: i0.max(k0).max(f0), last: i1.min(k1).min(f1), delta: t.free, delta_if_free: t.free };
+        runs[2] = CellRun::arc(t, i0.max(k1 + 1), i1);
         Some(runs)
     }
 
@@ -445,6 +490,8 @@ mod tests {
             obstacle_depth_m: 0.1,
             free_cone_fraction: 0.5,
             no_echo_clear_m: 0.6,
+            known_free_arc_factor: 0.25,
+            known_free_log_odds: -0.8,
         });
         let mount = SonarMount { opening_rad: 30f64.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
         (grid, model, mount, TilePool::new(16))
@@ -482,6 +529,28 @@ mod tests {
         assert_eq!(g.log_odds(Cell::new(5, -1)), 1.0);
         assert_eq!(g.log_odds(Cell::new(3, 1)), 0.0);
         assert_eq!(g.log_odds(Cell::new(4, 1)), 0.0);
+    }
+
+    /// `known_free_arc_factor` 0.25 below -0.8 in `setup`: an arc cell known free gains 0.25
+    /// instead of 1.0. Two readings at 1.05 m clear the axis cells 0..=9 to -1.0 (below -0.8);
+    /// then an echo at 0.55 m puts cell 5 on the arc: -1.0 + 0.25 = -0.75. One clearing pass
+    /// leaves cell 5 at -0.5, not known free, so the arc adds the full 1.0 (0.5).
+    #[test]
+    fn arc_cells_known_free_gain_less() {
+        let (mut g, model, mount, pool) = setup();
+        let pose = Pose2::new(0.0, 0.05, 0.0);
+        for _ in 0..2 {
+            model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 1.05 }, &pool);
+        }
+        assert_eq!(g.log_odds(Cell::new(5, 0)), -1.0);
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.55 }, &pool);
+        assert_eq!(g.log_odds(Cell::new(5, 0)), -0.75);
+        assert_eq!(g.log_odds(Cell::new(4, 0)), -1.5, "short of the arc: free evidence as always");
+
+        let (mut g, ..) = setup();
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 1.05 }, &pool);
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.55 }, &pool);
+        assert_eq!(g.log_odds(Cell::new(5, 0)), 0.5);
     }
 
     #[test]
@@ -538,7 +607,13 @@ mod tests {
                 }
                 // On the arc: z - depth/2 <= r (r <= z + depth/2 = reach holds already).
                 let delta = match echo_m.map(|z| z - model.half_depth_m) {
-                    Some(start) if start <= 0.0 || r_sq >= start * start => model.occupied,
+                    Some(start) if start <= 0.0 || r_sq >= start * start => {
+                        if grid.log_odds(cell) < steps_to_log_odds(model.known_free_below) {
+                            model.occupied_if_free
+                        } else {
+                            model.occupied
+                        }
+                    }
                     _ if across <= along * tan_free => model.free,
                     _ => continue,
                 };
@@ -547,13 +622,13 @@ mod tests {
         }
     }
 
-    /// Integrates `reading` `passes` times into two grids, by `integrate` and by the reference,
-    /// and compares them bit for bit over a square of 5 m around the sensor.
+    /// Integrates `readings` in turn `passes` times into two grids, by `integrate` and by the
+    /// reference, and compares them bit for bit over a square of 5 m around the sensor.
     fn integrate_equals_the_reference(
         model: &InverseSonarModel,
         pose: &Pose2,
         mount: &SonarMount,
-        reading: SonarReading,
+        readings: &[SonarReading],
         resolution_m: f64,
         passes: usize,
     ) -> Result<(), proptest::test_runner::TestCaseError> {
@@ -561,8 +636,10 @@ mod tests {
         let pool = TilePool::new(64);
         let (mut fast, mut slow) = (OccupancyGrid::new(&config), OccupancyGrid::new(&config));
         for _ in 0..passes {
-            model.integrate(&mut fast, pose, mount, reading, &pool);
-            reference_integrate(model, &mut slow, pose, mount, reading, &pool);
+            for &reading in readings {
+                model.integrate(&mut fast, pose, mount, reading, &pool);
+                reference_integrate(model, &mut slow, pose, mount, reading, &pool);
+            }
         }
         let g = CellGeometry::new(resolution_m);
         let (lo, hi) = (g.cell_of(pose.x_m - 5.0, pose.y_m - 5.0), g.cell_of(pose.x_m + 5.0, pose.y_m + 5.0));
@@ -585,22 +662,27 @@ mod tests {
         #[test]
         fn runs_match_the_cell_by_cell_definition(
             x in -3.0f64..3.0, y in -3.0f64..3.0, yaw in -7.0f64..7.0,
-            range in 0.0f64..4.5, no_echo in proptest::bool::ANY,
+            range in 0.0f64..4.5, no_echo in proptest::bool::ANY, longer_first_m in 0.0f64..1.0,
             opening_deg in 5.0f64..200.0, fraction in 0.0f64..=1.0, depth in 0.0f64..0.3,
-            clear in 0.0f64..3.0, passes in 1usize..=6,
+            clear in 0.0f64..3.0, passes in 1usize..=6, known_free in 0.0f64..=1.0,
+            known_free_below in -2.5f64..0.5,
             resolution in proptest::sample::select(vec![0.025, 0.05, 0.1]),
         ) {
             let model = InverseSonarModel::new(&InverseSonarConfig {
                 free_cone_fraction: fraction,
                 obstacle_depth_m: depth,
                 no_echo_clear_m: clear,
+                known_free_arc_factor: known_free,
+                known_free_log_odds: known_free_below,
                 ..InverseSonarConfig::default()
             });
             let mount = SonarMount { opening_rad: opening_deg.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
             let reading = if no_echo { SonarReading::NoEcho } else { SonarReading::Echo { range_m: range } };
-            // Up to six passes: 6 x 0.9 and 6 x -0.4 pass the clamp limits 3.5 and -2. Openings of
-            // 180 degrees and more bound the rows by the disc alone.
-            integrate_equals_the_reference(&model, &Pose2::new(x, y, yaw), &mount, reading, resolution, passes)?;
+            // A longer echo first clears cells that the reading's arc then finds free (where
+            // `known_free_arc_factor` acts). Up to six passes: 6 x 0.9 and 6 x -0.4 pass the clamp
+            // limits 3.5 and -2. Openings of 180 degrees and more bound the rows by the disc alone.
+            let readings = [SonarReading::Echo { range_m: range + longer_first_m }, reading];
+            integrate_equals_the_reference(&model, &Pose2::new(x, y, yaw), &mount, &readings, resolution, passes)?;
         }
     }
 
@@ -628,7 +710,7 @@ mod tests {
             let range = half_cells as f64 * 0.5 * resolution;
             let reading = if no_echo { SonarReading::NoEcho } else { SonarReading::Echo { range_m: range } };
             let pose = Pose2::new(kx as f64 * 0.5 * resolution, ky as f64 * 0.5 * resolution, yaw);
-            integrate_equals_the_reference(&model, &pose, &mount, reading, resolution, 1)?;
+            integrate_equals_the_reference(&model, &pose, &mount, &[reading], resolution, 1)?;
         }
     }
 

@@ -106,6 +106,30 @@ impl TileWriter<'_> {
             *v = v.saturating_add(delta_steps).clamp(lo, hi);
         }
     }
+
+    /// Like [`add_run`](Self::add_run), but a cell holding less than `free_below_steps` gains
+    /// `delta_if_free_steps` instead.
+    #[inline]
+    pub fn add_run_unless_free(
+        &mut self,
+        row: usize,
+        first_col: usize,
+        last_col: usize,
+        delta_steps: i16,
+        free_below_steps: i16,
+        delta_if_free_steps: i16,
+    ) {
+        let side = TILE_SIDE as usize;
+        let last_col = last_col.min(side - 1);
+        if row >= side || first_col > last_col {
+            return;
+        }
+        let (lo, hi) = (self.min_steps, self.max_steps);
+        for v in &mut self.log_odds_steps[row * side + first_col..=row * side + last_col] {
+            let delta = if *v < free_below_steps { delta_if_free_steps } else { delta_steps };
+            *v = v.saturating_add(delta).clamp(lo, hi);
+        }
+    }
 }
 
 /// Tiles added on each side when the grid grows, so that growth is rare.

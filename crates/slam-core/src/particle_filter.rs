@@ -164,6 +164,18 @@ impl FilterConfig {
             "must be in [0, 1]",
         )?;
         check(nonneg(s.no_echo_clear_m), "inverse_sonar.no_echo_clear_m", s.no_echo_clear_m, "must be non-negative")?;
+        check(
+            (0.0..=1.0).contains(&s.known_free_arc_factor),
+            "inverse_sonar.known_free_arc_factor",
+            s.known_free_arc_factor,
+            "must be in [0, 1]",
+        )?;
+        check(
+            s.known_free_log_odds < 0.0 && s.known_free_log_odds.is_finite(),
+            "inverse_sonar.known_free_log_odds",
+            s.known_free_log_odds,
+            "must be negative",
+        )?;
         let m = &self.motion;
         for (n, v) in [
             ("motion.translation_sigma_per_m", m.translation_sigma_per_m),
