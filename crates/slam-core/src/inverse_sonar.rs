@@ -17,9 +17,12 @@
 //!
 //! Measured on the loop world, 2560 steps (four laps), 100 particles: symmetric, unclamped evidence
 //! like the seed's (+0.4/-0.4) ends with a map F1 of 0.34 and recall 0.30 on seed 1 (walls erased,
-//! ATE 0.90 m), these defaults with F1 0.54, recall 0.58 (ATE 0.18 m); medians over seeds 1-3:
-//! F1 0.34 against 0.67. `scripts/wall_erasure_figure.py` draws both maps into
-//! `docs/figures/wall-erasure.png`.
+//! ATE 0.90 m), +0.9/-0.4 with the clamps (every arc cell alike) with F1 0.54, recall 0.58 (ATE
+//! 0.18 m); medians over seeds 1-3: F1 0.34 against 0.67. `scripts/wall_erasure_figure.py` draws
+//! both maps into `docs/figures/wall-erasure.png`. The weaker arc evidence for known-free cells
+//! costs some of that on these long runs (seed 1: F1 0.24, ATE 0.50 m; 16 seeds: median F1 0.51
+//! against 0.57, mean ATE unchanged) and gains in exploration (`docs/experiments.md`, "Arc
+//! evidence for known-free cells").
 
 use crate::angle::angle_diff_rad;
 use crate::cell::Cell;
