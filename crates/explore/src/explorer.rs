@@ -28,7 +28,7 @@ use crate::dstar_lite::{CellCost, DStarLite};
 use crate::frontier::{Adjacency, Frontier, detect_frontiers};
 use crate::grid_window::{STRAIGHT_COST, octile_distance};
 use crate::inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
-use crate::nav_grid::NavGrid;
+use crate::nav_grid::{NavCell, NavGrid};
 use crate::pid::{PidConfig, Steer, WaypointFollower};
 use crate::region_growing::{NoFrontierReached, closest_frontier_costed};
 use crate::sonar_stop::SonarStop;
@@ -1051,14 +1051,15 @@ impl Explorer {
 }
 
 /// The robot's free space: the cells connected to `robot` (8-connected, no corner cutting) over
-/// cells whose evidence leans free or that the inflated robot may traverse (unknown ones included
-/// when planning through unknown). Walls, as mapped and inflated, bound it; a free patch seen
-/// through a gap narrower than the robot belongs to it, a patch of stray cones behind a wall does
-/// not.
+/// cells the map calls free or that the inflated robot may traverse (unknown ones included when
+/// planning through unknown). Walls, as mapped and inflated, bound it; a free patch seen through a
+/// gap narrower than the robot belongs to it, a patch of stray cones behind a wall does not, nor
+/// does one behind a wall crossed by a stray reading: tentative cells (one free reading) connect
+/// nothing the robot cannot traverse.
 pub fn connected_space(nav: &NavGrid, inflated: &InflatedGrid, robot: Cell) -> Vec<bool> {
     let window = *nav.window();
     let passable: Vec<bool> =
-        nav.cells().iter().zip(inflated.traversable()).map(|(c, t)| c.leans_free() || *t).collect();
+        nav.cells().iter().zip(inflated.traversable()).map(|(c, t)| *c == NavCell::Free || *t).collect();
     let mut seen = vec![false; window.len()];
     let Some(start) = window.index(robot) else {
         return seen;

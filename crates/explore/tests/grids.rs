@@ -363,4 +363,11 @@ fn free_patches_behind_walls_are_not_connected_to_the_robot() {
     assert!(!gap_inflated.is_traversable(Cell::new(4, 2)));
     let connected = connected_space(&gap, &gap_inflated, Cell::new(2, 2));
     assert!(connected[gap.window().index(Cell::new(6, 2)).unwrap()]);
+    // The same gap seen free by one reading only (a stray cone through the wall) connects nothing.
+    let stray = NavGrid::from_fn(*nav.window(), RES, |c| {
+        if c == Cell::new(4, 2) || c == Cell::new(5, 2) { NavCell::Tentative } else { nav.get(c) }
+    });
+    let stray_inflated = InflatedGrid::with_unknown(&stray, 1.0, true);
+    let connected = connected_space(&stray, &stray_inflated, Cell::new(2, 2));
+    assert!(!connected[stray.window().index(Cell::new(6, 2)).unwrap()]);
 }
