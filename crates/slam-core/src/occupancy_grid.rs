@@ -96,15 +96,7 @@ impl TileWriter<'_> {
     /// like [`OccupancyGrid::add_log_odds`]; the part of the run outside the tile is ignored.
     #[inline]
     pub fn add_run(&mut self, row: usize, first_col: usize, last_col: usize, delta_steps: i16) {
-        let side = TILE_SIDE as usize;
-        let last_col = last_col.min(side - 1);
-        if row >= side || first_col > last_col {
-            return;
-        }
-        let (lo, hi) = (self.min_steps, self.max_steps);
-        for v in &mut self.log_odds_steps[row * side + first_col..=row * side + last_col] {
-            *v = v.saturating_add(delta_steps).clamp(lo, hi);
-        }
+        self.add_run_by(row, first_col, last_col, |_| delta_steps);
     }
 
     /// Like [`add_run`](Self::add_run), but a cell holding less than `free_below_steps` gains
@@ -119,6 +111,17 @@ impl TileWriter<'_> {
         free_below_steps: i16,
         delta_if_free_steps: i16,
     ) {
+        self.add_run_by(
+            row,
+            first_col,
+            last_col,
+            |v| if v < free_below_steps { delta_if_free_steps } else { delta_steps },
+        );
+    }
+
+    /// Adds `delta_of(cell value)` to each cell of the run, clamped.
+    #[inline]
+    fn add_run_by(&mut self, row: usize, first_col: usize, last_col: usize, delta_of: impl Fn(i16) -> i16) {
         let side = TILE_SIDE as usize;
         let last_col = last_col.min(side - 1);
         if row >= side || first_col > last_col {
@@ -126,8 +129,7 @@ impl TileWriter<'_> {
         }
         let (lo, hi) = (self.min_steps, self.max_steps);
         for v in &mut self.log_odds_steps[row * side + first_col..=row * side + last_col] {
-            let delta = if *v < free_below_steps { delta_if_free_steps } else { delta_steps };
-            *v = v.saturating_add(delta).clamp(lo, hi);
+            *v = v.saturating_add(delta_of(*v)).clamp(lo, hi);
         }
     }
 }
