@@ -26,7 +26,7 @@
 
 use crate::angle::angle_diff_rad;
 use crate::cell::Cell;
-use crate::occupancy_grid::OccupancyGrid;
+use crate::occupancy_grid::{DeltaSwitch, OccupancyGrid};
 use crate::pose::Pose2;
 use crate::sensors::{SonarMount, SonarReading};
 use crate::tile::{TILE_SHIFT, TILE_SIDE, TilePool, log_odds_to_steps, steps_to_log_odds};
@@ -58,6 +58,15 @@ pub struct InverseSonarConfig {
     /// (default -1.6, p = 0.17: four free readings from unknown). A wall cell cleared by a stray
     /// reading or two stays above it and is restored at the full rate.
     pub known_free_log_odds: f64,
+    /// Share of `free_log_odds` that a cell in the free part of the cone gains when the map holds
+    /// it for occupied, above `known_occupied_log_odds` (0..=1, default 1: every cell alike). For
+    /// mapping runs that pass the same walls again and again: 0.25 keeps the likelihood field's
+    /// map F1 over four laps of the loop (0.593 against 0.509), but in exploration it maps less
+    /// (-0.036 over 36 seeds, more collisions), so it is off by default (`docs/experiments.md`).
+    pub known_occupied_free_factor: f64,
+    /// Log-odds above which a cell counts as known occupied for `known_occupied_free_factor`
+    /// (default 2.0, p = 0.88).
+    pub known_occupied_log_odds: f64,
 }
 
 impl Default for InverseSonarConfig {
@@ -70,6 +79,8 @@ impl Default for InverseSonarConfig {
             no_echo_clear_m: 1.0,
             known_free_arc_factor: 0.25,
             known_free_log_odds: -1.6,
+            known_occupied_free_factor: 1.0,
+            known_occupied_log_odds: 2.0,
         }
     }
 }
@@ -78,9 +89,11 @@ impl Default for InverseSonarConfig {
 #[derive(Debug, Clone)]
 pub struct InverseSonarModel {
     occupied: i16,
-    occupied_if_free: i16,
-    known_free_below: i16,
+    /// The arc's increment for cells known free.
+    arc_switch: DeltaSwitch,
     free: i16,
+    /// The free increment for cells known occupied.
+    free_switch: DeltaSwitch,
     half_depth_m: f64,
     free_cone_fraction: f64,
     no_echo_clear_m: f64,
@@ -91,11 +104,21 @@ impl InverseSonarModel {
     pub fn new(config: &InverseSonarConfig) -> Self {
         Self {
             occupied: log_odds_to_steps(config.occupied_log_odds as f32),
-            occupied_if_free: log_odds_to_steps(
-                (config.occupied_log_odds * config.known_free_arc_factor.clamp(0.0, 1.0)) as f32,
-            ),
-            known_free_below: log_odds_to_steps(config.known_free_log_odds as f32),
+            arc_switch: DeltaSwitch {
+                min_steps: i16::MIN,
+                max_steps: log_odds_to_steps(config.known_free_log_odds as f32).saturating_sub(1),
+                delta_steps: log_odds_to_steps(
+                    (config.occupied_log_odds * config.known_free_arc_factor.clamp(0.0, 1.0)) as f32,
+                ),
+            },
             free: log_odds_to_steps(config.free_log_odds as f32),
+            free_switch: DeltaSwitch {
+                min_steps: log_odds_to_steps(config.known_occupied_log_odds as f32).saturating_add(1),
+                max_steps: i16::MAX,
+                delta_steps: log_odds_to_steps(
+                    (config.free_log_odds * config.known_occupied_free_factor.clamp(0.0, 1.0)) as f32,
+                ),
+            },
             half_depth_m: 0.5 * config.obstacle_depth_m,
             free_cone_fraction: config.free_cone_fraction.clamp(0.0, 1.0),
             no_echo_clear_m: config.no_echo_clear_m,
@@ -167,10 +190,10 @@ impl InverseSonarModel {
             reach_sq: reach_m * reach_m,
             arc_start_sq: if arc_start_m <= 0.0 { -1.0 } else { arc_start_m * arc_start_m },
             occupied: self.occupied,
-            occupied_if_free: self.occupied_if_free,
+            arc_switch: self.arc_switch,
             free: self.free,
+            free_switch: self.free_switch,
         };
-        let free_below_steps = self.known_free_below;
         // Cones narrower than a half plane (every sonar) are cut into runs row by row; wider ones
         // go cell by cell, as do the rare rows the cut cannot decide (`ConeRows::runs`).
         let rows = (half < ConeRows::MAX_HALF_OPENING_RAD).then(|| {
@@ -194,10 +217,7 @@ impl InverseSonarModel {
                     None => {
                         for ix in min.ix..=max.ix {
                             let cell = Cell::new(ix, iy);
-                            let mut delta = test.delta(ix, dy);
-                            if delta == test.occupied && grid.log_odds(cell) < steps_to_log_odds(free_below_steps) {
-                                delta = test.occupied_if_free;
-                            }
+                            let delta = test.switched(test.delta(ix, dy), log_odds_to_steps(grid.log_odds(cell)));
                             if delta != 0 {
                                 grid.add_log_odds(cell, steps_to_log_odds(delta), pool);
                             }
@@ -223,10 +243,10 @@ impl InverseSonarModel {
                     if run.first <= col1 && run.last >= col0 {
                         let (first, last) = (run.first.max(col0) - col0, run.last.min(col1) - col0);
                         let (first, last) = (first as usize, last as usize);
-                        if run.delta == run.delta_if_free {
+                        if run.switch.delta_steps == run.delta {
                             tile.add_run(row, first, last, run.delta);
                         } else {
-                            tile.add_run_unless_free(row, first, last, run.delta, free_below_steps, run.delta_if_free);
+                            tile.add_run_switched(row, first, last, run.delta, run.switch);
                         }
                     }
                 }
@@ -253,9 +273,11 @@ struct ConeCellTest {
     /// arc reaches back to the sensor.
     arc_start_sq: f64,
     occupied: i16,
-    /// `occupied` for a cell the map marks free.
-    occupied_if_free: i16,
+    /// The arc's increment for cells known free.
+    arc_switch: DeltaSwitch,
     free: i16,
+    /// The free increment for cells known occupied.
+    free_switch: DeltaSwitch,
 }
 
 impl ConeCellTest {
@@ -310,6 +332,18 @@ impl ConeCellTest {
             0
         }
     }
+
+    /// The increment `delta` (from [`delta`](Self::delta)) for a cell holding `value` steps.
+    #[inline]
+    fn switched(&self, delta: i16, value: i16) -> i16 {
+        if delta == self.occupied {
+            self.arc_switch.delta_for(value, delta)
+        } else if delta == self.free {
+            self.free_switch.delta_for(value, delta)
+        } else {
+            delta
+        }
+    }
 }
 
 /// Cells `first..=last` of a row that gain `delta` fixed-point steps (empty when `first > last`).
@@ -318,16 +352,21 @@ struct CellRun {
     first: i32,
     last: i32,
     delta: i16,
-    /// The increment of the run's cells that the map marks free.
-    delta_if_free: i16,
+    /// The increment of the cells the map is sure of.
+    switch: DeltaSwitch,
 }
 
 impl CellRun {
-    const EMPTY: Self = Self { first: 0, last: -1, delta: 0, delta_if_free: 0 };
+    const EMPTY: Self = Self { first: 0, last: -1, delta: 0, switch: DeltaSwitch::NONE };
 
     /// An arc run: occupied evidence, less of it for cells known free.
     fn arc(test: &ConeCellTest, first: i32, last: i32) -> Self {
-        Self { first, last, delta: test.occupied, delta_if_free: test.occupied_if_free }
+        Self { first, last, delta: test.occupied, switch: test.arc_switch }
+    }
+
+    /// A free run: free evidence, less of it for cells known occupied.
+    fn free(test: &ConeCellTest, first: i32, last: i32) -> Self {
+        Self { first, last, delta: test.free, switch: test.free_switch }
     }
 }
 
@@ -412,7 +451,7 @@ impl<'a> ConeRows<'a> {
             None => (i0, i1),
         };
         runs[0] = CellRun::arc(t, i0, i1.min(k0 - 1));
-        runs[1] = CellRun { first: i0.max(k0).max(f0), last: i1.min(k1).min(f1), delta: t.free, delta_if_free: t.free };
+        runs[1] = CellRun::free(t, i0.max(k0).max(f0), i1.min(k1).min(f1));
         runs[2] = CellRun::arc(t, i0.max(k1 + 1), i1);
         Some(runs)
     }
@@ -495,6 +534,8 @@ mod tests {
             no_echo_clear_m: 0.6,
             known_free_arc_factor: 0.25,
             known_free_log_odds: -0.8,
+            known_occupied_free_factor: 0.25,
+            known_occupied_log_odds: 1.5,
         });
         let mount = SonarMount { opening_rad: 30f64.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
         (grid, model, mount, TilePool::new(16))
@@ -556,6 +597,28 @@ mod tests {
         assert_eq!(g.log_odds(Cell::new(5, 0)), 0.5);
     }
 
+    /// `known_occupied_free_factor` 0.25 above 1.5 in `setup`: a cell the map holds for occupied
+    /// loses a quarter of the free evidence. Two echoes at 0.55 m put cell 5 at 2.0 (above 1.5);
+    /// an echo at 1.05 m then clears it by 0.125 to 1.875, while cell 4 (at -1.0) loses the full
+    /// 0.5. After one echo at 0.55 m cell 5 holds 1.0, not known occupied: 1.0 - 0.5 = 0.5.
+    #[test]
+    fn free_cells_known_occupied_lose_less() {
+        let (mut g, model, mount, pool) = setup();
+        let pose = Pose2::new(0.0, 0.05, 0.0);
+        for _ in 0..2 {
+            model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.55 }, &pool);
+        }
+        assert_eq!(g.log_odds(Cell::new(5, 0)), 2.0);
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 1.05 }, &pool);
+        assert_eq!(g.log_odds(Cell::new(5, 0)), 1.875);
+        assert_eq!(g.log_odds(Cell::new(4, 0)), -1.5);
+
+        let (mut g, ..) = setup();
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.55 }, &pool);
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 1.05 }, &pool);
+        assert_eq!(g.log_odds(Cell::new(5, 0)), 0.5);
+    }
+
     #[test]
     fn no_echo_only_clears_up_to_its_distance() {
         let (mut g, model, mount, pool) = setup();
@@ -575,6 +638,7 @@ mod tests {
     /// The model's definition, cell by cell over a square around the sensor: the bounding box,
     /// the row spans and the tile-wise writes must give the very same grid.
     fn reference_integrate(
+        config: &InverseSonarConfig,
         model: &InverseSonarModel,
         grid: &mut OccupancyGrid,
         pose: &Pose2,
@@ -609,15 +673,25 @@ mod tests {
                     continue;
                 }
                 // On the arc: z - depth/2 <= r (r <= z + depth/2 = reach holds already).
+                // The thresholds hold in the grid's fixed-point steps.
+                let model_known_free = steps_to_log_odds(log_odds_to_steps(config.known_free_log_odds as f32));
+                let model_known_occupied = steps_to_log_odds(log_odds_to_steps(config.known_occupied_log_odds as f32));
+                let value = grid.log_odds(cell);
                 let delta = match echo_m.map(|z| z - model.half_depth_m) {
                     Some(start) if start <= 0.0 || r_sq >= start * start => {
-                        if grid.log_odds(cell) < steps_to_log_odds(model.known_free_below) {
-                            model.occupied_if_free
+                        if value < model_known_free {
+                            model.arc_switch.delta_steps
                         } else {
                             model.occupied
                         }
                     }
-                    _ if across <= along * tan_free => model.free,
+                    _ if across <= along * tan_free => {
+                        if value > model_known_occupied {
+                            model.free_switch.delta_steps
+                        } else {
+                            model.free
+                        }
+                    }
                     _ => continue,
                 };
                 grid.add_log_odds(cell, steps_to_log_odds(delta), pool);
@@ -628,20 +702,21 @@ mod tests {
     /// Integrates `readings` in turn `passes` times into two grids, by `integrate` and by the
     /// reference, and compares them bit for bit over a square of 5 m around the sensor.
     fn integrate_equals_the_reference(
-        model: &InverseSonarModel,
+        model_config: &InverseSonarConfig,
         pose: &Pose2,
         mount: &SonarMount,
         readings: &[SonarReading],
         resolution_m: f64,
         passes: usize,
     ) -> Result<(), proptest::test_runner::TestCaseError> {
+        let model = InverseSonarModel::new(model_config);
         let config = GridConfig { resolution_m, ..GridConfig::default() };
         let pool = TilePool::new(64);
         let (mut fast, mut slow) = (OccupancyGrid::new(&config), OccupancyGrid::new(&config));
         for _ in 0..passes {
             for &reading in readings {
                 model.integrate(&mut fast, pose, mount, reading, &pool);
-                reference_integrate(model, &mut slow, pose, mount, reading, &pool);
+                reference_integrate(model_config, &model, &mut slow, pose, mount, reading, &pool);
             }
         }
         let g = CellGeometry::new(resolution_m);
@@ -668,24 +743,29 @@ mod tests {
             range in 0.0f64..4.5, no_echo in proptest::bool::ANY, longer_first_m in 0.0f64..1.0,
             opening_deg in 5.0f64..200.0, fraction in 0.0f64..=1.0, depth in 0.0f64..0.3,
             clear in 0.0f64..3.0, passes in 1usize..=6, known_free in 0.0f64..=1.0,
-            known_free_below in -2.5f64..0.5,
+            known_free_below in -2.5f64..0.5, known_occupied in 0.0f64..=1.0,
+            known_occupied_above in -0.5f64..4.0,
             resolution in proptest::sample::select(vec![0.025, 0.05, 0.1]),
         ) {
-            let model = InverseSonarModel::new(&InverseSonarConfig {
+            let config = InverseSonarConfig {
                 free_cone_fraction: fraction,
                 obstacle_depth_m: depth,
                 no_echo_clear_m: clear,
                 known_free_arc_factor: known_free,
                 known_free_log_odds: known_free_below,
+                known_occupied_free_factor: known_occupied,
+                known_occupied_log_odds: known_occupied_above,
                 ..InverseSonarConfig::default()
-            });
+            };
             let mount = SonarMount { opening_rad: opening_deg.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
             let reading = if no_echo { SonarReading::NoEcho } else { SonarReading::Echo { range_m: range } };
             // A longer echo first clears cells that the reading's arc then finds free (where
-            // `known_free_arc_factor` acts). Up to six passes: 6 x 0.9 and 6 x -0.4 pass the clamp
-            // limits 3.5 and -2. Openings of 180 degrees and more bound the rows by the disc alone.
+            // `known_free_arc_factor` acts), and in the next pass clears the arcs the reading left
+            // (where `known_occupied_free_factor` acts). Up to six passes: 6 x 0.9 and 6 x -0.4 pass
+            // the clamp limits 3.5 and -2. Openings of 180 degrees and more bound the rows by the
+            // disc alone.
             let readings = [SonarReading::Echo { range_m: range + longer_first_m }, reading];
-            integrate_equals_the_reference(&model, &Pose2::new(x, y, yaw), &mount, &readings, resolution, passes)?;
+            integrate_equals_the_reference(&config, &Pose2::new(x, y, yaw), &mount, &readings, resolution, passes)?;
         }
     }
 
@@ -705,15 +785,12 @@ mod tests {
         ) {
             let half = 0.5 * f64::to_radians(opening_deg);
             let yaw = quarter as f64 * std::f64::consts::FRAC_PI_4 + edge_along_row * half;
-            let model = InverseSonarModel::new(&InverseSonarConfig {
-                free_cone_fraction: fraction,
-                ..InverseSonarConfig::default()
-            });
+            let config = InverseSonarConfig { free_cone_fraction: fraction, ..InverseSonarConfig::default() };
             let mount = SonarMount { opening_rad: opening_deg.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
             let range = half_cells as f64 * 0.5 * resolution;
             let reading = if no_echo { SonarReading::NoEcho } else { SonarReading::Echo { range_m: range } };
             let pose = Pose2::new(kx as f64 * 0.5 * resolution, ky as f64 * 0.5 * resolution, yaw);
-            integrate_equals_the_reference(&model, &pose, &mount, &[reading], resolution, 1)?;
+            integrate_equals_the_reference(&config, &pose, &mount, &[reading], resolution, 1)?;
         }
     }
 

@@ -82,6 +82,30 @@ pub struct OccupancyGrid {
     tiles: Vec<Option<Arc<Tile>>>,
 }
 
+/// A second increment for the cells of a run whose value (in fixed-point steps) lies in
+/// `min_steps..=max_steps`: the inverse sonar model gives cells the map is sure of less evidence
+/// against what it holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DeltaSwitch {
+    /// Lowest value selected.
+    pub min_steps: i16,
+    /// Highest value selected.
+    pub max_steps: i16,
+    /// The increment of the selected cells.
+    pub delta_steps: i16,
+}
+
+impl DeltaSwitch {
+    /// Selects no cell.
+    pub const NONE: Self = Self { min_steps: 1, max_steps: 0, delta_steps: 0 };
+
+    /// The increment of a cell holding `value`: the switch's when selected, else `delta_steps`.
+    #[inline]
+    pub fn delta_for(&self, value: i16, delta_steps: i16) -> i16 {
+        if value >= self.min_steps && value <= self.max_steps { self.delta_steps } else { delta_steps }
+    }
+}
+
 /// Writes to one tile of a grid, already made the grid's own (see
 /// [`OccupancyGrid::tile_writer`]).
 pub struct TileWriter<'a> {
@@ -99,24 +123,18 @@ impl TileWriter<'_> {
         self.add_run_by(row, first_col, last_col, |_| delta_steps);
     }
 
-    /// Like [`add_run`](Self::add_run), but a cell holding less than `free_below_steps` gains
-    /// `delta_if_free_steps` instead.
+    /// Like [`add_run`](Self::add_run), but the cells whose value `switch` selects gain its
+    /// increment instead.
     #[inline]
-    pub fn add_run_unless_free(
+    pub fn add_run_switched(
         &mut self,
         row: usize,
         first_col: usize,
         last_col: usize,
         delta_steps: i16,
-        free_below_steps: i16,
-        delta_if_free_steps: i16,
+        switch: DeltaSwitch,
     ) {
-        self.add_run_by(
-            row,
-            first_col,
-            last_col,
-            |v| if v < free_below_steps { delta_if_free_steps } else { delta_steps },
-        );
+        self.add_run_by(row, first_col, last_col, |v| switch.delta_for(v, delta_steps));
     }
 
     /// Adds `delta_of(cell value)` to each cell of the run, clamped.

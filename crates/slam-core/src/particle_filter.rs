@@ -176,6 +176,18 @@ impl FilterConfig {
             s.known_free_log_odds,
             "must be negative",
         )?;
+        check(
+            (0.0..=1.0).contains(&s.known_occupied_free_factor),
+            "inverse_sonar.known_occupied_free_factor",
+            s.known_occupied_free_factor,
+            "must be in [0, 1]",
+        )?;
+        check(
+            s.known_occupied_log_odds > 0.0 && s.known_occupied_log_odds.is_finite(),
+            "inverse_sonar.known_occupied_log_odds",
+            s.known_occupied_log_odds,
+            "must be positive",
+        )?;
         let m = &self.motion;
         for (n, v) in [
             ("motion.translation_sigma_per_m", m.translation_sigma_per_m),
