@@ -575,26 +575,26 @@ mod tests {
         assert_eq!(g.log_odds(Cell::new(4, 1)), 0.0);
     }
 
+    /// The grid of `setup` after echoes at `ranges_m`, in turn, from (0, 0.05) facing +x.
+    fn after_echoes(ranges_m: &[f64]) -> OccupancyGrid {
+        let (mut g, model, mount, pool) = setup();
+        for &range_m in ranges_m {
+            model.integrate(&mut g, &Pose2::new(0.0, 0.05, 0.0), &mount, SonarReading::Echo { range_m }, &pool);
+        }
+        g
+    }
+
     /// `known_free_arc_factor` 0.25 below -0.8 in `setup`: an arc cell known free gains 0.25
     /// instead of 1.0. Two readings at 1.05 m clear the axis cells 0..=9 to -1.0 (below -0.8);
     /// then an echo at 0.55 m puts cell 5 on the arc: -1.0 + 0.25 = -0.75. One clearing pass
     /// leaves cell 5 at -0.5, not known free, so the arc adds the full 1.0 (0.5).
     #[test]
     fn arc_cells_known_free_gain_less() {
-        let (mut g, model, mount, pool) = setup();
-        let pose = Pose2::new(0.0, 0.05, 0.0);
-        for _ in 0..2 {
-            model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 1.05 }, &pool);
-        }
-        assert_eq!(g.log_odds(Cell::new(5, 0)), -1.0);
-        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.55 }, &pool);
+        assert_eq!(after_echoes(&[1.05, 1.05]).log_odds(Cell::new(5, 0)), -1.0);
+        let g = after_echoes(&[1.05, 1.05, 0.55]);
         assert_eq!(g.log_odds(Cell::new(5, 0)), -0.75);
         assert_eq!(g.log_odds(Cell::new(4, 0)), -1.5, "short of the arc: free evidence as always");
-
-        let (mut g, ..) = setup();
-        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 1.05 }, &pool);
-        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.55 }, &pool);
-        assert_eq!(g.log_odds(Cell::new(5, 0)), 0.5);
+        assert_eq!(after_echoes(&[1.05, 0.55]).log_odds(Cell::new(5, 0)), 0.5);
     }
 
     /// `known_occupied_free_factor` 0.25 above 1.5 in `setup`: a cell the map holds for occupied
@@ -603,20 +603,11 @@ mod tests {
     /// 0.5. After one echo at 0.55 m cell 5 holds 1.0, not known occupied: 1.0 - 0.5 = 0.5.
     #[test]
     fn free_cells_known_occupied_lose_less() {
-        let (mut g, model, mount, pool) = setup();
-        let pose = Pose2::new(0.0, 0.05, 0.0);
-        for _ in 0..2 {
-            model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.55 }, &pool);
-        }
-        assert_eq!(g.log_odds(Cell::new(5, 0)), 2.0);
-        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 1.05 }, &pool);
+        assert_eq!(after_echoes(&[0.55, 0.55]).log_odds(Cell::new(5, 0)), 2.0);
+        let g = after_echoes(&[0.55, 0.55, 1.05]);
         assert_eq!(g.log_odds(Cell::new(5, 0)), 1.875);
         assert_eq!(g.log_odds(Cell::new(4, 0)), -1.5);
-
-        let (mut g, ..) = setup();
-        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.55 }, &pool);
-        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 1.05 }, &pool);
-        assert_eq!(g.log_odds(Cell::new(5, 0)), 0.5);
+        assert_eq!(after_echoes(&[0.55, 1.05]).log_odds(Cell::new(5, 0)), 0.5);
     }
 
     #[test]
