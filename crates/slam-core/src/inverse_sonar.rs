@@ -129,9 +129,11 @@ impl InverseSonarModel {
     ///
     /// Every cell whose centre lies inside the cone is considered once: on the arc
     /// `|r - z| <= depth/2` it gains `occupied_log_odds` (times `known_free_arc_factor` when it
-    /// held less than `known_free_log_odds` before this reading); short of it (`r < z - depth/2`) and within
-    /// the free part of the cone it gains `free_log_odds`; beyond the arc nothing changes. A no-echo
-    /// reading only clears, up to `no_echo_clear_m`.
+    /// held less than `known_free_log_odds` before this reading); short of it (`r < z - depth/2`)
+    /// and within the free part of the cone it gains `free_log_odds` (times
+    /// `known_occupied_free_factor` when it held more than `known_occupied_log_odds`); beyond the
+    /// arc nothing changes. A no-echo reading only clears, up to `no_echo_clear_m`. The thresholds
+    /// hold in the grid's fixed-point steps.
     pub fn integrate(
         &self,
         grid: &mut OccupancyGrid,
