@@ -711,7 +711,15 @@ impl Explorer {
         let all = self.frontiers_of(nav, |_| false);
         let connected = connected_space(nav, inflated, robot);
         let window = *nav.window();
-        let touches = |f: &Frontier| f.cells.iter().any(|&c| window.index(c).is_some_and(|i| connected[i]));
+        // A frontier cell in the robot's space, or next to it: with `confirmed_free_frontiers` off,
+        // frontier cells may be tentative, which `connected_space` does not pass through.
+        let near = |i: usize| {
+            connected[i]
+                || [(1, 0), (-1, 0), (0, 1), (0, -1)]
+                    .iter()
+                    .any(|&(dx, dy)| window.step(i, dx, dy).is_some_and(|n| connected[n]))
+        };
+        let touches = |f: &Frontier| f.cells.iter().any(|&c| window.index(c).is_some_and(near));
         let isolated = all.iter().filter(|f| !touches(f)).count();
         let c = &self.config;
         let reach_cells = c.frontier_reach_m / nav.resolution_m();

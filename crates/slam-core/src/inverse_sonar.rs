@@ -55,8 +55,10 @@ pub struct InverseSonarConfig {
     /// (`docs/experiments.md`, "Arc evidence for known-free cells").
     pub known_free_arc_factor: f64,
     /// Log-odds below which an arc cell counts as known free for `known_free_arc_factor`
-    /// (default -1.6, p = 0.17: four free readings from unknown). A wall cell cleared by a stray
-    /// reading or two stays above it and is restored at the full rate.
+    /// (default -1.6, p = 0.17: four free readings from unknown, 4 x -410 = -1640 fixed-point
+    /// steps, fall below its -1638). A wall cell cleared by a stray reading or two stays above it
+    /// and is restored at the full rate. At or below the grid's `min_log_odds` the rule never acts
+    /// (refused by the filter's validation).
     pub known_free_log_odds: f64,
     /// Share of `free_log_odds` that a cell in the free part of the cone gains when the map holds
     /// it for occupied, above `known_occupied_log_odds` (0..=1, default 1: every cell alike). For
@@ -65,7 +67,7 @@ pub struct InverseSonarConfig {
     /// (-0.036 over 36 seeds, more collisions), so it is off by default (`docs/experiments.md`).
     pub known_occupied_free_factor: f64,
     /// Log-odds above which a cell counts as known occupied for `known_occupied_free_factor`
-    /// (default 2.0, p = 0.88).
+    /// (default 2.0, p = 0.88); below the grid's `max_log_odds` (validated).
     pub known_occupied_log_odds: f64,
 }
 
@@ -218,9 +220,10 @@ impl InverseSonarModel {
                     }
                     None => {
                         for ix in min.ix..=max.ix {
-                            let cell = Cell::new(ix, iy);
-                            let delta = test.switched(test.delta(ix, dy), log_odds_to_steps(grid.log_odds(cell)));
+                            let delta = test.delta(ix, dy);
                             if delta != 0 {
+                                let cell = Cell::new(ix, iy);
+                                let delta = test.switched(delta, log_odds_to_steps(grid.log_odds(cell)));
                                 grid.add_log_odds(cell, steps_to_log_odds(delta), pool);
                             }
                         }
@@ -536,7 +539,7 @@ mod tests {
             no_echo_clear_m: 0.6,
             known_free_arc_factor: 0.25,
             known_free_log_odds: -0.8,
-            known_occupied_free_factor: 0.25,
+            known_occupied_free_factor: 0.5,
             known_occupied_log_odds: 1.5,
         });
         let mount = SonarMount { opening_rad: 30f64.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
@@ -599,17 +602,45 @@ mod tests {
         assert_eq!(after_echoes(&[1.05, 0.55]).log_odds(Cell::new(5, 0)), 0.5);
     }
 
-    /// `known_occupied_free_factor` 0.25 above 1.5 in `setup`: a cell the map holds for occupied
-    /// loses a quarter of the free evidence. Two echoes at 0.55 m put cell 5 at 2.0 (above 1.5);
-    /// an echo at 1.05 m then clears it by 0.125 to 1.875, while cell 4 (at -1.0) loses the full
-    /// 0.5. After one echo at 0.55 m cell 5 holds 1.0, not known occupied: 1.0 - 0.5 = 0.5.
+    /// `known_occupied_free_factor` 0.5 above 1.5 in `setup`: a cell the map holds for occupied
+    /// loses half the free evidence. Two echoes at 0.55 m put cell 5 at 2.0 (above 1.5); an echo
+    /// at 1.05 m then clears it by 0.25 to 1.75, while cell 4 (at -1.0) loses the full 0.5. After
+    /// one echo at 0.55 m cell 5 holds 1.0, not known occupied: 1.0 - 0.5 = 0.5.
     #[test]
     fn free_cells_known_occupied_lose_less() {
         assert_eq!(after_echoes(&[0.55, 0.55]).log_odds(Cell::new(5, 0)), 2.0);
         let g = after_echoes(&[0.55, 0.55, 1.05]);
-        assert_eq!(g.log_odds(Cell::new(5, 0)), 1.875);
+        assert_eq!(g.log_odds(Cell::new(5, 0)), 1.75);
         assert_eq!(g.log_odds(Cell::new(4, 0)), -1.5);
         assert_eq!(after_echoes(&[0.55, 1.05]).log_odds(Cell::new(5, 0)), 0.5);
+    }
+
+    /// On the thresholds themselves neither rule acts: with `known_free_log_odds` -1.0, cell 5 at
+    /// exactly -1.0 (two clearing readings) gains the full 1.0 on the arc (0.0); with
+    /// `known_occupied_log_odds` 2.0, cell 5 at exactly 2.0 (two echoes) loses the full 0.5 (1.5).
+    #[test]
+    fn cells_on_a_threshold_get_the_full_evidence() {
+        let (_, _, mount, pool) = setup();
+        let model = InverseSonarModel::new(&InverseSonarConfig {
+            occupied_log_odds: 1.0,
+            free_log_odds: -0.5,
+            obstacle_depth_m: 0.1,
+            free_cone_fraction: 0.5,
+            no_echo_clear_m: 0.6,
+            known_free_arc_factor: 0.25,
+            known_free_log_odds: -1.0,
+            known_occupied_free_factor: 0.5,
+            known_occupied_log_odds: 2.0,
+        });
+        let cell_5_after = |ranges_m: &[f64]| {
+            let mut g = OccupancyGrid::new(&GridConfig { resolution_m: 0.1, ..GridConfig::default() });
+            for &range_m in ranges_m {
+                model.integrate(&mut g, &Pose2::new(0.0, 0.05, 0.0), &mount, SonarReading::Echo { range_m }, &pool);
+            }
+            g.log_odds(Cell::new(5, 0))
+        };
+        assert_eq!(cell_5_after(&[1.05, 1.05, 0.55]), 0.0);
+        assert_eq!(cell_5_after(&[0.55, 0.55, 1.05]), 1.5);
     }
 
     #[test]
@@ -667,20 +698,21 @@ mod tests {
                 }
                 // On the arc: z - depth/2 <= r (r <= z + depth/2 = reach holds already).
                 // The thresholds hold in the grid's fixed-point steps.
-                let model_known_free = steps_to_log_odds(log_odds_to_steps(config.known_free_log_odds as f32));
-                let model_known_occupied = steps_to_log_odds(log_odds_to_steps(config.known_occupied_log_odds as f32));
+                let known_free = steps_to_log_odds(log_odds_to_steps(config.known_free_log_odds as f32));
+                let known_occupied = steps_to_log_odds(log_odds_to_steps(config.known_occupied_log_odds as f32));
+                let scaled = |log_odds: f64, factor: f64| log_odds_to_steps((log_odds * factor) as f32);
                 let value = grid.log_odds(cell);
                 let delta = match echo_m.map(|z| z - model.half_depth_m) {
                     Some(start) if start <= 0.0 || r_sq >= start * start => {
-                        if value < model_known_free {
-                            model.arc_switch.delta_steps
+                        if value < known_free {
+                            scaled(config.occupied_log_odds, config.known_free_arc_factor)
                         } else {
                             model.occupied
                         }
                     }
                     _ if across <= along * tan_free => {
-                        if value > model_known_occupied {
-                            model.free_switch.delta_steps
+                        if value > known_occupied {
+                            scaled(config.free_log_odds, config.known_occupied_free_factor)
                         } else {
                             model.free
                         }

@@ -99,10 +99,10 @@ impl DeltaSwitch {
     /// Selects no cell.
     pub const NONE: Self = Self { min_steps: 1, max_steps: 0, delta_steps: 0 };
 
-    /// The increment of a cell holding `value`: the switch's when selected, else `delta_steps`.
+    /// The increment of a cell holding `value`: the switch's when selected, else `default_steps`.
     #[inline]
-    pub fn delta_for(&self, value: i16, delta_steps: i16) -> i16 {
-        if value >= self.min_steps && value <= self.max_steps { self.delta_steps } else { delta_steps }
+    pub fn delta_for(&self, value: i16, default_steps: i16) -> i16 {
+        if value >= self.min_steps && value <= self.max_steps { self.delta_steps } else { default_steps }
     }
 }
 

@@ -171,10 +171,10 @@ impl FilterConfig {
             "must be in [0, 1]",
         )?;
         check(
-            s.known_free_log_odds < 0.0 && s.known_free_log_odds.is_finite(),
+            s.known_free_log_odds < 0.0 && s.known_free_log_odds > g.min_log_odds,
             "inverse_sonar.known_free_log_odds",
             s.known_free_log_odds,
-            "must be negative",
+            "must be negative and above grid.min_log_odds (no cell could fall below it)",
         )?;
         check(
             (0.0..=1.0).contains(&s.known_occupied_free_factor),
@@ -183,10 +183,10 @@ impl FilterConfig {
             "must be in [0, 1]",
         )?;
         check(
-            s.known_occupied_log_odds > 0.0 && s.known_occupied_log_odds.is_finite(),
+            s.known_occupied_log_odds > 0.0 && s.known_occupied_log_odds < g.max_log_odds,
             "inverse_sonar.known_occupied_log_odds",
             s.known_occupied_log_odds,
-            "must be positive",
+            "must be positive and below grid.max_log_odds (no cell could rise above it)",
         )?;
         let m = &self.motion;
         for (n, v) in [
@@ -554,6 +554,29 @@ mod tests {
         (lo.iy..=hi.iy)
             .flat_map(|iy| (lo.ix..=hi.ix).map(move |ix| map.log_odds(Cell::new(ix, iy)).to_bits()))
             .collect()
+    }
+
+    /// The known-cell rules' parameters are checked, thresholds against the grid's clamp range
+    /// (default -2 and 3.5): a threshold no cell can pass is refused, not silently idle.
+    #[test]
+    fn known_cell_thresholds_must_lie_inside_the_clamp_range() {
+        let invalid = |edit: fn(&mut FilterConfig)| {
+            let mut c = FilterConfig::default();
+            edit(&mut c);
+            match c.validate() {
+                Err(ConfigError::Invalid { name, .. }) => name,
+                other => panic!("accepted: {other:?}"),
+            }
+        };
+        assert!(FilterConfig::default().validate().is_ok());
+        assert_eq!(invalid(|c| c.inverse_sonar.known_free_log_odds = -2.0), "inverse_sonar.known_free_log_odds");
+        assert_eq!(invalid(|c| c.inverse_sonar.known_free_log_odds = 0.0), "inverse_sonar.known_free_log_odds");
+        assert_eq!(invalid(|c| c.inverse_sonar.known_occupied_log_odds = 3.5), "inverse_sonar.known_occupied_log_odds");
+        assert_eq!(invalid(|c| c.inverse_sonar.known_free_arc_factor = 1.5), "inverse_sonar.known_free_arc_factor");
+        assert_eq!(
+            invalid(|c| c.inverse_sonar.known_occupied_free_factor = -0.1),
+            "inverse_sonar.known_occupied_free_factor"
+        );
     }
 
     /// Resampling gives each new particle its parent's pose and map, cell for cell, whether it
