@@ -529,9 +529,9 @@ mod tests {
     use crate::cell::CellGeometry;
     use crate::occupancy_grid::GridConfig;
 
-    fn setup() -> (OccupancyGrid, InverseSonarModel, SonarMount, TilePool) {
-        let grid = OccupancyGrid::new(&GridConfig { resolution_m: 0.1, ..GridConfig::default() });
-        let model = InverseSonarModel::new(&InverseSonarConfig {
+    /// The model of the hand-computed tests.
+    fn setup_config() -> InverseSonarConfig {
+        InverseSonarConfig {
             occupied_log_odds: 1.0,
             free_log_odds: -0.5,
             obstacle_depth_m: 0.1,
@@ -541,7 +541,12 @@ mod tests {
             known_free_log_odds: -0.8,
             known_occupied_free_factor: 0.5,
             known_occupied_log_odds: 1.5,
-        });
+        }
+    }
+
+    fn setup() -> (OccupancyGrid, InverseSonarModel, SonarMount, TilePool) {
+        let grid = OccupancyGrid::new(&GridConfig { resolution_m: 0.1, ..GridConfig::default() });
+        let model = InverseSonarModel::new(&setup_config());
         let mount = SonarMount { opening_rad: 30f64.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
         (grid, model, mount, TilePool::new(16))
     }
@@ -582,7 +587,13 @@ mod tests {
 
     /// The grid of `setup` after echoes at `ranges_m`, in turn, from (0, 0.05) facing +x.
     fn after_echoes(ranges_m: &[f64]) -> OccupancyGrid {
-        let (mut g, model, mount, pool) = setup();
+        after_echoes_with(&setup_config(), ranges_m)
+    }
+
+    /// Like [`after_echoes`] with another model.
+    fn after_echoes_with(config: &InverseSonarConfig, ranges_m: &[f64]) -> OccupancyGrid {
+        let (mut g, _, mount, pool) = setup();
+        let model = InverseSonarModel::new(config);
         for &range_m in ranges_m {
             model.integrate(&mut g, &Pose2::new(0.0, 0.05, 0.0), &mount, SonarReading::Echo { range_m }, &pool);
         }
@@ -620,25 +631,8 @@ mod tests {
     /// `known_occupied_log_odds` 2.0, cell 5 at exactly 2.0 (two echoes) loses the full 0.5 (1.5).
     #[test]
     fn cells_on_a_threshold_get_the_full_evidence() {
-        let (_, _, mount, pool) = setup();
-        let model = InverseSonarModel::new(&InverseSonarConfig {
-            occupied_log_odds: 1.0,
-            free_log_odds: -0.5,
-            obstacle_depth_m: 0.1,
-            free_cone_fraction: 0.5,
-            no_echo_clear_m: 0.6,
-            known_free_arc_factor: 0.25,
-            known_free_log_odds: -1.0,
-            known_occupied_free_factor: 0.5,
-            known_occupied_log_odds: 2.0,
-        });
-        let cell_5_after = |ranges_m: &[f64]| {
-            let mut g = OccupancyGrid::new(&GridConfig { resolution_m: 0.1, ..GridConfig::default() });
-            for &range_m in ranges_m {
-                model.integrate(&mut g, &Pose2::new(0.0, 0.05, 0.0), &mount, SonarReading::Echo { range_m }, &pool);
-            }
-            g.log_odds(Cell::new(5, 0))
-        };
+        let config = InverseSonarConfig { known_free_log_odds: -1.0, known_occupied_log_odds: 2.0, ..setup_config() };
+        let cell_5_after = |ranges_m: &[f64]| after_echoes_with(&config, ranges_m).log_odds(Cell::new(5, 0));
         assert_eq!(cell_5_after(&[1.05, 1.05, 0.55]), 0.0);
         assert_eq!(cell_5_after(&[0.55, 0.55, 1.05]), 1.5);
     }
