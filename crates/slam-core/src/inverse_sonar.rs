@@ -220,10 +220,10 @@ impl InverseSonarModel {
                     }
                     None => {
                         for ix in min.ix..=max.ix {
-                            let delta = test.delta(ix, dy);
+                            let (delta, switch) = test.delta(ix, dy);
                             if delta != 0 {
                                 let cell = Cell::new(ix, iy);
-                                let delta = test.switched(delta, log_odds_to_steps(grid.log_odds(cell)));
+                                let delta = switch.delta_for(log_odds_to_steps(grid.log_odds(cell)), delta);
                                 grid.add_log_odds(cell, steps_to_log_odds(delta), pool);
                             }
                         }
@@ -248,6 +248,8 @@ impl InverseSonarModel {
                     if run.first <= col1 && run.last >= col0 {
                         let (first, last) = (run.first.max(col0) - col0, run.last.min(col1) - col0);
                         let (first, last) = (first as usize, last as usize);
+                        // Runs whose switch changes nothing (the free runs by default) skip the
+                        // per-cell choice.
                         if run.switch.delta_steps == run.delta {
                             tile.add_run(row, first, last, run.delta);
                         } else {
@@ -323,30 +325,18 @@ impl ConeCellTest {
     }
 
     /// The increment of cell `ix` in the row `dy` above the apex, in fixed-point steps (0 for
-    /// untouched cells).
+    /// untouched cells), with the switch for the cells the map is sure of.
     #[inline]
-    fn delta(&self, ix: i32, dy: f64) -> i16 {
+    fn delta(&self, ix: i32, dy: f64) -> (i16, DeltaSwitch) {
         let (along, across, r_sq) = self.offsets(ix, dy);
         if !(along > 0.0 && across <= along * self.tan_half && r_sq <= self.reach_sq) {
-            0
+            (0, DeltaSwitch::NONE)
         } else if r_sq >= self.arc_start_sq {
-            self.occupied
+            (self.occupied, self.arc_switch)
         } else if across <= along * self.tan_free {
-            self.free
+            (self.free, self.free_switch)
         } else {
-            0
-        }
-    }
-
-    /// The increment `delta` (from [`delta`](Self::delta)) for a cell holding `value` steps.
-    #[inline]
-    fn switched(&self, delta: i16, value: i16) -> i16 {
-        if delta == self.occupied {
-            self.arc_switch.delta_for(value, delta)
-        } else if delta == self.free {
-            self.free_switch.delta_for(value, delta)
-        } else {
-            delta
+            (0, DeltaSwitch::NONE)
         }
     }
 }
@@ -679,6 +669,10 @@ mod tests {
         let min = geometry.cell_of(pose.x_m - reach_m, pose.y_m - reach_m);
         let max = geometry.cell_of(pose.x_m + reach_m, pose.y_m + reach_m);
         grid.reserve_cells(min, max);
+        // The thresholds hold in the grid's fixed-point steps.
+        let known_free = steps_to_log_odds(log_odds_to_steps(config.known_free_log_odds as f32));
+        let known_occupied = steps_to_log_odds(log_odds_to_steps(config.known_occupied_log_odds as f32));
+        let scaled = |log_odds: f64, factor: f64| log_odds_to_steps((log_odds * factor) as f32);
         for iy in min.iy..=max.iy {
             for ix in min.ix..=max.ix {
                 let cell = Cell::new(ix, iy);
@@ -691,10 +685,6 @@ mod tests {
                     continue;
                 }
                 // On the arc: z - depth/2 <= r (r <= z + depth/2 = reach holds already).
-                // The thresholds hold in the grid's fixed-point steps.
-                let known_free = steps_to_log_odds(log_odds_to_steps(config.known_free_log_odds as f32));
-                let known_occupied = steps_to_log_odds(log_odds_to_steps(config.known_occupied_log_odds as f32));
-                let scaled = |log_odds: f64, factor: f64| log_odds_to_steps((log_odds * factor) as f32);
                 let value = grid.log_odds(cell);
                 let delta = match echo_m.map(|z| z - model.half_depth_m) {
                     Some(start) if start <= 0.0 || r_sq >= start * start => {

@@ -157,30 +157,19 @@ impl FilterConfig {
         check(s.occupied_log_odds > 0.0, "inverse_sonar.occupied_log_odds", s.occupied_log_odds, "must be positive")?;
         check(s.free_log_odds < 0.0, "inverse_sonar.free_log_odds", s.free_log_odds, "must be negative")?;
         check(pos(s.obstacle_depth_m), "inverse_sonar.obstacle_depth_m", s.obstacle_depth_m, "must be positive")?;
-        check(
-            (0.0..=1.0).contains(&s.free_cone_fraction),
-            "inverse_sonar.free_cone_fraction",
-            s.free_cone_fraction,
-            "must be in [0, 1]",
-        )?;
+        for (n, v) in [
+            ("inverse_sonar.free_cone_fraction", s.free_cone_fraction),
+            ("inverse_sonar.known_free_arc_factor", s.known_free_arc_factor),
+            ("inverse_sonar.known_occupied_free_factor", s.known_occupied_free_factor),
+        ] {
+            check((0.0..=1.0).contains(&v), n, v, "must be in [0, 1]")?;
+        }
         check(nonneg(s.no_echo_clear_m), "inverse_sonar.no_echo_clear_m", s.no_echo_clear_m, "must be non-negative")?;
-        check(
-            (0.0..=1.0).contains(&s.known_free_arc_factor),
-            "inverse_sonar.known_free_arc_factor",
-            s.known_free_arc_factor,
-            "must be in [0, 1]",
-        )?;
         check(
             s.known_free_log_odds < 0.0 && s.known_free_log_odds > g.min_log_odds,
             "inverse_sonar.known_free_log_odds",
             s.known_free_log_odds,
             "must be negative and above grid.min_log_odds (no cell could fall below it)",
-        )?;
-        check(
-            (0.0..=1.0).contains(&s.known_occupied_free_factor),
-            "inverse_sonar.known_occupied_free_factor",
-            s.known_occupied_free_factor,
-            "must be in [0, 1]",
         )?;
         check(
             s.known_occupied_log_odds > 0.0 && s.known_occupied_log_odds < g.max_log_odds,
