@@ -24,9 +24,8 @@
 //! against 0.57, mean ATE unchanged) and gains in exploration (`docs/experiments.md`, "Arc
 //! evidence for known-free cells").
 
-use crate::angle::angle_diff_rad;
 use crate::cell::Cell;
-use crate::occupancy_grid::{DeltaSwitch, OccupancyGrid};
+use crate::occupancy_grid::{DeltaSwitch, OccupancyGrid, TileLine};
 use crate::pose::Pose2;
 use crate::sensors::{SonarMount, SonarReading};
 use crate::tile::{TILE_SHIFT, TILE_SIDE, TilePool, log_odds_to_steps, steps_to_log_odds};
@@ -158,24 +157,25 @@ impl InverseSonarModel {
         let tan_half = half.tan();
         let tan_free = (half * self.free_cone_fraction).tan();
         let (s, c) = world_from_sensor.yaw_rad.sin_cos();
+        let (sin_half, cos_half) = half.sin_cos();
         let (ox, oy) = (world_from_sensor.x_m, world_from_sensor.y_m);
 
         // Bounding box of the cone: apex, both arc ends, and the arc's extremes along the world
-        // axes that fall inside the cone (without them an arc crossing an axis direction was cut).
+        // axes that fall inside the cone (without them an arc crossing an axis direction was cut;
+        // a direction on the edge, within rounding, counts as inside: a larger box only adds
+        // cells the per-cell test leaves alone).
         let mut lo = (ox, oy);
         let mut hi = (ox, oy);
-        let mut extend = |sa: f64, ca: f64| {
+        let mut extend = |ca: f64, sa: f64| {
             let (x, y) = (ox + reach_m * ca, oy + reach_m * sa);
             lo = (lo.0.min(x), lo.1.min(y));
             hi = (hi.0.max(x), hi.1.max(y));
         };
-        for a in [-half, half] {
-            let (sa, ca) = (world_from_sensor.yaw_rad + a).sin_cos();
-            extend(sa, ca);
-        }
-        for (sa, ca) in [(0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0)] {
-            if angle_diff_rad(f64::atan2(sa, ca), world_from_sensor.yaw_rad).abs() <= half {
-                extend(sa, ca);
+        extend(c * cos_half - s * sin_half, s * cos_half + c * sin_half);
+        extend(c * cos_half + s * sin_half, s * cos_half - c * sin_half);
+        for (ca, sa) in [(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)] {
+            if ca * c + sa * s >= cos_half - 1e-9 {
+                extend(ca, sa);
             }
         }
         let geometry = *grid.geometry();
@@ -183,11 +183,19 @@ impl InverseSonarModel {
         let max = geometry.cell_of(hi.0, hi.1);
         grid.reserve_cells(min, max);
 
+        // Runs go along the grid axis nearer the cone's axis: fewer lines cross the cone and its
+        // runs are longer (cut into rows, a cone along y had a row, and six run ends, per cell of
+        // its length).
+        let frame = LineFrame { transposed: s.abs() > c.abs() };
+        let (run_origin_m, line_origin_m) = frame.swap(ox, oy);
+        let (sin, cos) = frame.swap(s, c);
+        let (run_min, line_min) = frame.swap(min.ix, min.iy);
+        let (run_max, line_max) = frame.swap(max.ix, max.iy);
         let arc_start_m = echo_m.map_or(f64::INFINITY, |z| z - self.half_depth_m);
         let test = ConeCellTest {
-            ox,
-            sin: s,
-            cos: c,
+            run_origin_m,
+            sin,
+            cos,
             tan_half,
             tan_free,
             resolution_m: geometry.resolution_m(),
@@ -198,31 +206,32 @@ impl InverseSonarModel {
             free: self.free,
             free_switch: self.free_switch,
         };
-        // Cones narrower than a half plane (every sonar) are cut into runs row by row; wider ones
-        // go cell by cell, as do the rare rows the cut cannot decide (`ConeRows::runs`).
+        // Cones narrower than a half plane (every sonar) are cut into runs line by line; wider
+        // ones go cell by cell, as do the rare lines the cut cannot decide (`ConeRows::runs`).
         let rows = (half < ConeRows::MAX_HALF_OPENING_RAD).then(|| {
-            let free_half = (self.free_cone_fraction < 1.0).then_some(half * self.free_cone_fraction);
-            ConeRows::new(&test, world_from_sensor.yaw_rad, half, free_half, (min.ix, max.ix))
+            let free_half = (self.free_cone_fraction < 1.0).then(|| (half * self.free_cone_fraction).sin_cos());
+            ConeRows::new(&test, (sin_half, cos_half), free_half, (run_min, run_max))
         });
-        for tile_y in (min.iy >> TILE_SHIFT)..=(max.iy >> TILE_SHIFT) {
-            let row0 = tile_y << TILE_SHIFT;
-            // The non-empty runs of the rows of this band of tiles, with their row in the band.
+        for line_tile in (line_min >> TILE_SHIFT)..=(line_max >> TILE_SHIFT) {
+            let line0 = line_tile << TILE_SHIFT;
+            // The non-empty runs of the lines of this band of tiles, with their line in the band.
             let mut band = [(0usize, CellRun::EMPTY); 3 * TILE_SIDE as usize];
             let mut band_len = 0;
-            for iy in min.iy.max(row0)..=max.iy.min(row0 + TILE_SIDE - 1) {
-                let dy = geometry.center_of(Cell::new(0, iy)).1 - oy;
-                match rows.as_ref().and_then(|r| r.runs(dy)) {
+            for line in line_min.max(line0)..=line_max.min(line0 + TILE_SIDE - 1) {
+                let (cx, cy) = geometry.center_of(frame.cell(0, line));
+                let d = frame.swap(cx, cy).1 - line_origin_m;
+                match rows.as_ref().and_then(|r| r.runs(d)) {
                     Some(runs) => {
                         for run in runs.into_iter().filter(|r| r.first <= r.last) {
-                            band[band_len] = ((iy - row0) as usize, run);
+                            band[band_len] = ((line - line0) as usize, run);
                             band_len += 1;
                         }
                     }
                     None => {
-                        for ix in min.ix..=max.ix {
-                            let (delta, switch) = test.delta(ix, dy);
+                        for i in run_min..=run_max {
+                            let (delta, switch) = test.delta(i, d);
                             if delta != 0 {
-                                let cell = Cell::new(ix, iy);
+                                let cell = frame.cell(i, line);
                                 let delta = switch.delta_for(log_odds_to_steps(grid.log_odds(cell)), delta);
                                 grid.add_log_odds(cell, steps_to_log_odds(delta), pool);
                             }
@@ -231,29 +240,31 @@ impl InverseSonarModel {
                 }
             }
             let band = &band[..band_len];
-            let Some(cols_lo) = band.iter().map(|(_, r)| r.first).min() else {
+            let Some(runs_lo) = band.iter().map(|(_, r)| r.first).min() else {
                 continue;
             };
-            let cols_hi = band.iter().map(|(_, r)| r.last).max().unwrap_or(cols_lo);
-            for tile_x in (cols_lo >> TILE_SHIFT)..=(cols_hi >> TILE_SHIFT) {
-                let (col0, col1) = (tile_x << TILE_SHIFT, (tile_x << TILE_SHIFT) + TILE_SIDE - 1);
+            let runs_hi = band.iter().map(|(_, r)| r.last).max().unwrap_or(runs_lo);
+            for run_tile in (runs_lo >> TILE_SHIFT)..=(runs_hi >> TILE_SHIFT) {
+                let (first0, last0) = (run_tile << TILE_SHIFT, (run_tile << TILE_SHIFT) + TILE_SIDE - 1);
                 // Only tiles a run reaches are written (and so copied when shared).
-                if !band.iter().any(|(_, r)| r.first <= col1 && r.last >= col0) {
+                if !band.iter().any(|(_, r)| r.first <= last0 && r.last >= first0) {
                     continue;
                 }
+                let (tile_x, tile_y) = frame.swap(run_tile, line_tile);
                 let Some(mut tile) = grid.tile_writer(tile_x, tile_y, pool) else {
                     continue;
                 };
-                for &(row, run) in band {
-                    if run.first <= col1 && run.last >= col0 {
-                        let (first, last) = (run.first.max(col0) - col0, run.last.min(col1) - col0);
+                for &(line, run) in band {
+                    if run.first <= last0 && run.last >= first0 {
+                        let (first, last) = (run.first.max(first0) - first0, run.last.min(last0) - first0);
                         let (first, last) = (first as usize, last as usize);
+                        let line = frame.tile_line(line);
                         // Runs whose switch changes nothing (the free runs by default) skip the
                         // per-cell choice.
                         if run.switch.delta_steps == run.delta {
-                            tile.add_run(row, first, last, run.delta);
+                            tile.add_run(line, first, last, run.delta);
                         } else {
-                            tile.add_run_switched(row, first, last, run.delta, run.switch);
+                            tile.add_run_switched(line, first, last, run.delta, run.switch);
                         }
                     }
                 }
@@ -262,13 +273,48 @@ impl InverseSonarModel {
     }
 }
 
+/// The grid seen with its runs along x (rows, as stored) or along y (columns: the grid
+/// transposed). Cells are addressed by their index `i` along the run and the index of their line;
+/// every formula of the cone stays the same with x and y swapped, to the bit: the products and
+/// sums of the per-cell test only trade places (`a + b = b + a` holds in floating point, and
+/// the across offset only changes sign).
+#[derive(Debug, Clone, Copy)]
+struct LineFrame {
+    /// Runs along y.
+    transposed: bool,
+}
+
+impl LineFrame {
+    /// `(along the runs, across them)` from `(x, y)`, and back.
+    #[inline]
+    fn swap<T>(self, a: T, b: T) -> (T, T) {
+        if self.transposed { (b, a) } else { (a, b) }
+    }
+
+    /// The cell at index `i` along line `line`.
+    #[inline]
+    fn cell(self, i: i32, line: i32) -> Cell {
+        let (ix, iy) = self.swap(i, line);
+        Cell::new(ix, iy)
+    }
+
+    /// Line `local` of a tile.
+    #[inline]
+    fn tile_line(self, local: usize) -> TileLine {
+        if self.transposed { TileLine::Column(local) } else { TileLine::Row(local) }
+    }
+}
+
 /// The model's per-cell test: a cell whose centre lies inside the cone (`along > 0`,
 /// `across <= along * tan(half)`, `r <= reach`) gains `occupied` on the arc (`|r - z| <= depth/2`)
 /// and `free` short of it when near the axis (`across <= along * tan(free part)`). Distances are
 /// compared squared (`r^2` against squared thresholds): the same test in exact arithmetic, and
-/// without a square root per cell.
+/// without a square root per cell. Coordinates are those of a [`LineFrame`]: along the runs and
+/// across them.
 struct ConeCellTest {
-    ox: f64,
+    /// The apex's coordinate along the runs.
+    run_origin_m: f64,
+    /// The sine and cosine of the cone's axis against the run direction.
     sin: f64,
     cos: f64,
     tan_half: f64,
@@ -289,10 +335,12 @@ struct ConeCellTest {
 
 impl ConeCellTest {
     /// The offsets of cell `ix`'s centre from the apex along and across the axis, and squared,
-    /// in a row whose centres lie `dy` above the apex.
+    /// in a line whose centres lie `dy` from the apex across the runs (in a row, `ix` and `dy` are
+    /// the cell's x index and the row's y offset; in a column, its y index and the column's x
+    /// offset).
     #[inline]
     fn offsets(&self, ix: i32, dy: f64) -> (f64, f64, f64) {
-        let dx = (ix as f64 + 0.5) * self.resolution_m - self.ox;
+        let dx = (ix as f64 + 0.5) * self.resolution_m - self.run_origin_m;
         let along = self.cos * dx + self.sin * dy;
         let across = (-self.sin * dx + self.cos * dy).abs();
         (along, across, dx * dx + dy * dy)
@@ -399,29 +447,27 @@ impl<'a> ConeRows<'a> {
     /// Rows whose squared half chord is below minus this (in m^2) miss the disc for sure.
     const CHORD_SLACK_M2: f64 = 1e-9;
 
-    /// `ix_range` bounds the cells considered (the cone's bounding box).
-    fn new(
-        test: &'a ConeCellTest,
-        yaw_rad: f64,
-        half_rad: f64,
-        free_half_rad: Option<f64>,
-        ix_range: (i32, i32),
-    ) -> Self {
+    /// `half` and `free_half` are the sine and cosine of the half openings of the wedge and of its
+    /// free part (when narrower); `ix_range` bounds the cells considered (the cone's bounding box).
+    fn new(test: &'a ConeCellTest, half: (f64, f64), free_half: Option<(f64, f64)>, ix_range: (i32, i32)) -> Self {
         Self {
             test,
-            wedge: Self::edges(yaw_rad, half_rad),
-            free_wedge: free_half_rad.map(|h| Self::edges(yaw_rad, h)),
+            wedge: Self::edges(test, half),
+            free_wedge: free_half.map(|h| Self::edges(test, h)),
             ix_range,
             inv_resolution: 1.0 / test.resolution_m,
         }
     }
 
-    /// The half-planes of the wedge of half opening `half_rad` around `yaw_rad`: a point `d` lies
-    /// inside when it is right of the left edge `e1` (`e1y * dx >= e1x * dy`) and left of the right
-    /// edge `e2` (`-e2y * dx >= -e2x * dy`).
-    fn edges(yaw_rad: f64, half_rad: f64) -> [(f64, f64); 2] {
-        let (s1, c1) = (yaw_rad + half_rad).sin_cos();
-        let (s2, c2) = (yaw_rad - half_rad).sin_cos();
+    /// The half-planes of the wedge whose half opening has sine and cosine `(sh, ch)`, around the
+    /// test's axis: a point `d` lies inside when it is right of the left edge `e1`
+    /// (`e1y * dx >= e1x * dy`) and left of the right edge `e2` (`-e2y * dx >= -e2x * dy`). The
+    /// edges' directions come from the sums of angles (a rounding apart from `sin_cos` of the
+    /// edge's angle: the ends they give are checked near ties, see [`ConeRows`]).
+    fn edges(test: &ConeCellTest, (sh, ch): (f64, f64)) -> [(f64, f64); 2] {
+        let (s, c) = (test.sin, test.cos);
+        let (s1, c1) = (s * ch + c * sh, c * ch - s * sh);
+        let (s2, c2) = (s * ch - c * sh, c * ch + s * sh);
         [(s1, c1), (-s2, -c2)]
     }
 
@@ -483,7 +529,7 @@ impl<'a> ConeRows<'a> {
     #[inline]
     fn position(&self, dx: f64) -> f64 {
         let (lo, hi) = (self.ix_range.0 as f64 - 1.5, self.ix_range.1 as f64 + 1.5);
-        ((self.test.ox + dx) * self.inv_resolution - 0.5).clamp(lo, hi)
+        ((self.test.run_origin_m + dx) * self.inv_resolution - 0.5).clamp(lo, hi)
     }
 
     /// The cell next to the point `dx` right of the apex on the side `toward`: +1 gives the first

@@ -106,6 +106,16 @@ impl DeltaSwitch {
     }
 }
 
+/// A line of a tile's cells, in local coordinates (`0..TILE_SIDE`): the direction of a run that
+/// [`TileWriter`] adds to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TileLine {
+    /// Row `ly`: the run's cells go along x (contiguous in memory).
+    Row(usize),
+    /// Column `lx`: the run's cells go along y (one row apart in memory).
+    Column(usize),
+}
+
 /// Writes to one tile of a grid, already made the grid's own (see
 /// [`OccupancyGrid::tile_writer`]).
 pub struct TileWriter<'a> {
@@ -116,11 +126,12 @@ pub struct TileWriter<'a> {
 
 impl TileWriter<'_> {
     /// Adds `delta_steps` (log-odds in fixed-point steps, see [`log_odds_to_steps`]) to the cells
-    /// `first_col..=last_col` of row `row` (local coordinates in the tile, `0..TILE_SIDE`), clamped
-    /// like [`OccupancyGrid::add_log_odds`]; the part of the run outside the tile is ignored.
+    /// `first..=last` of `line` (local coordinates in the tile, `0..TILE_SIDE`: columns of a row,
+    /// rows of a column), clamped like [`OccupancyGrid::add_log_odds`]; the part of the run outside
+    /// the tile is ignored.
     #[inline]
-    pub fn add_run(&mut self, row: usize, first_col: usize, last_col: usize, delta_steps: i16) {
-        self.add_run_by(row, first_col, last_col, |_| delta_steps);
+    pub fn add_run(&mut self, line: TileLine, first: usize, last: usize, delta_steps: i16) {
+        self.add_run_by(line, first, last, |_| delta_steps);
     }
 
     /// Like [`add_run`](Self::add_run), but the cells whose value `switch` selects gain its
@@ -128,26 +139,45 @@ impl TileWriter<'_> {
     #[inline]
     pub fn add_run_switched(
         &mut self,
-        row: usize,
-        first_col: usize,
-        last_col: usize,
+        line: TileLine,
+        first: usize,
+        last: usize,
         delta_steps: i16,
         switch: DeltaSwitch,
     ) {
-        self.add_run_by(row, first_col, last_col, |v| switch.delta_for(v, delta_steps));
+        self.add_run_by(line, first, last, |v| switch.delta_for(v, delta_steps));
     }
 
     /// Adds `delta_of(cell value)` to each cell of the run, clamped.
     #[inline]
-    fn add_run_by(&mut self, row: usize, first_col: usize, last_col: usize, delta_of: impl Fn(i16) -> i16) {
+    fn add_run_by(&mut self, line: TileLine, first: usize, last: usize, delta_of: impl Fn(i16) -> i16) {
         let side = TILE_SIDE as usize;
-        let last_col = last_col.min(side - 1);
-        if row >= side || first_col > last_col {
+        let last = last.min(side - 1);
+        let index = match line {
+            TileLine::Row(row) | TileLine::Column(row) => row,
+        };
+        if index >= side || first > last {
             return;
         }
         let (lo, hi) = (self.min_steps, self.max_steps);
-        for v in &mut self.log_odds_steps[row * side + first_col..=row * side + last_col] {
-            *v = v.saturating_add(delta_of(*v)).clamp(lo, hi);
+        let updated = |v: i16| v.saturating_add(delta_of(v)).max(lo).min(hi);
+        match line {
+            TileLine::Row(row) => {
+                // The whole row, the cells outside the run selected unchanged: a fixed 16-lane
+                // loop the compiler turns into a few vector instructions, where a run of four
+                // cells on average went cell by cell.
+                let (first, last) = (first as i16, last as i16);
+                let cells = &mut self.log_odds_steps[row * side..(row + 1) * side];
+                for (k, v) in (0i16..).zip(cells.iter_mut()) {
+                    let inside = k >= first && k <= last;
+                    *v = if inside { updated(*v) } else { *v };
+                }
+            }
+            TileLine::Column(col) => {
+                // Each chunk starts with a cell of the column (`step_by` cost three times as much).
+                let cells = &mut self.log_odds_steps[first * side + col..=last * side + col];
+                cells.chunks_mut(side).for_each(|row| row[0] = updated(row[0]));
+            }
         }
     }
 }
@@ -478,12 +508,24 @@ mod tests {
             g.set_log_odds(Cell::new(-12, -15), 3.0, &pool);
         }
         // Tile (-1, -1) holds cells -16..=-1 on both axes; local (lx, ly) = (ix + 16, iy + 16).
-        let runs = [(1, 2, 2, 0.5), (1, 3, 4, -0.25), (15, 15, 15, -0.375), (0, 0, 15, 0.875)];
+        let (row, column) = (TileLine::Row, TileLine::Column);
+        let runs = [
+            (row(1), 2, 2, 0.5),
+            (row(1), 3, 4, -0.25),
+            (row(15), 15, 15, -0.375),
+            (row(0), 0, 15, 0.875),
+            (column(6), 0, 3, 0.5),
+            (column(9), 14, 15, -0.25),
+        ];
         let mut w = a.tile_writer(-1, -1, &pool).expect("reserved");
-        for (row, first, last, delta) in runs {
-            w.add_run(row, first, last, log_odds_to_steps(delta));
-            for lx in first..=last {
-                b.add_log_odds(Cell::new(lx as i32 - 16, row as i32 - 16), delta, &pool);
+        for (line, first, last, delta) in runs {
+            w.add_run(line, first, last, log_odds_to_steps(delta));
+            for k in first as i32..=last as i32 {
+                let (lx, ly) = match line {
+                    TileLine::Row(r) => (k, r as i32),
+                    TileLine::Column(c) => (c as i32, k),
+                };
+                b.add_log_odds(Cell::new(lx - 16, ly - 16), delta, &pool);
             }
         }
         for iy in -20..4 {
@@ -501,17 +543,26 @@ mod tests {
         assert_eq!(a.log_odds(Cell::new(-15, -15)), 0.0);
         assert_eq!(a.log_odds(Cell::new(-7, -16)), 0.875);
         assert_eq!(a.log_odds(Cell::new(-1, -1)), -0.375);
+        // Column 6 (ix = -10), rows 0..=3: row 0 had 0.875, rows 1..=3 nothing; row 4 untouched.
+        assert_eq!(a.log_odds(Cell::new(-10, -16)), 1.375);
+        assert_eq!(a.log_odds(Cell::new(-10, -13)), 0.5);
+        assert_eq!(a.log_odds(Cell::new(-10, -12)), 0.0);
+        assert_eq!(a.log_odds(Cell::new(-7, -1)), -0.25);
         assert_eq!(a.tile_count(), b.tile_count());
         // Clamped at the top (3.0 + 0.875 -> 3.5); a run past the tile's side is cut, a run of a row
         // past it or reversed is ignored.
         let mut c = grid();
         c.set_log_odds(Cell::new(2, 0), 3.0, &pool);
         let mut w = c.tile_writer(0, 0, &pool).expect("reserved");
-        w.add_run(0, 1, 3, log_odds_to_steps(0.875));
-        w.add_run(1, 14, 40, log_odds_to_steps(0.5));
-        w.add_run(16, 0, 3, log_odds_to_steps(0.5));
-        w.add_run(2, 5, 4, log_odds_to_steps(0.5));
-        w.add_run(3, 20, 30, log_odds_to_steps(0.5));
+        w.add_run(TileLine::Row(0), 1, 3, log_odds_to_steps(0.875));
+        w.add_run(TileLine::Row(1), 14, 40, log_odds_to_steps(0.5));
+        w.add_run(TileLine::Row(16), 0, 3, log_odds_to_steps(0.5));
+        w.add_run(TileLine::Row(2), 5, 4, log_odds_to_steps(0.5));
+        w.add_run(TileLine::Row(3), 20, 30, log_odds_to_steps(0.5));
+        // The same for columns: cut at the tile's side, past it or reversed ignored.
+        w.add_run(TileLine::Column(8), 14, 40, log_odds_to_steps(0.5));
+        w.add_run(TileLine::Column(16), 0, 3, log_odds_to_steps(0.5));
+        w.add_run(TileLine::Column(9), 5, 4, log_odds_to_steps(0.5));
         assert_eq!(
             (c.log_odds(Cell::new(0, 0)), c.log_odds(Cell::new(1, 0)), c.log_odds(Cell::new(2, 0))),
             (0.0, 0.875, 3.5)
@@ -519,8 +570,14 @@ mod tests {
         assert_eq!(c.log_odds(Cell::new(4, 0)), 0.0);
         assert_eq!((c.log_odds(Cell::new(13, 1)), c.log_odds(Cell::new(15, 1))), (0.0, 0.5));
         assert_eq!(c.log_odds(Cell::new(16, 1)), 0.0, "the next tile is not written");
+        assert_eq!(
+            (c.log_odds(Cell::new(8, 13)), c.log_odds(Cell::new(8, 14)), c.log_odds(Cell::new(8, 15))),
+            (0.0, 0.5, 0.5)
+        );
+        assert_eq!(c.log_odds(Cell::new(8, 16)), 0.0, "the next tile is not written");
         let others = (0..16).flat_map(|ix| [2, 3].map(|iy| c.log_odds(Cell::new(ix, iy))));
         assert!(others.into_iter().all(|v| v == 0.0));
+        assert!((0..16).all(|iy| c.log_odds(Cell::new(9, iy)) == 0.0), "a reversed column run is ignored");
         // Outside the reserved rectangle: no writer.
         assert!(a.tile_writer(400, 0, &pool).is_none());
     }
@@ -532,7 +589,7 @@ mod tests {
         a.set_log_odds(Cell::new(1, 1), 1.0, &pool);
         let mut b = grid();
         b.assign_from(&a, &pool);
-        b.tile_writer(0, 0, &pool).expect("reserved").add_run(1, 0, 1, log_odds_to_steps(0.5));
+        b.tile_writer(0, 0, &pool).expect("reserved").add_run(TileLine::Row(1), 0, 1, log_odds_to_steps(0.5));
         assert_eq!(a.log_odds(Cell::new(1, 1)), 1.0);
         assert_eq!(a.log_odds(Cell::new(0, 1)), 0.0);
         assert_eq!(b.log_odds(Cell::new(1, 1)), 1.5);
