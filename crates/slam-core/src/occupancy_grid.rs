@@ -2,9 +2,10 @@
 //! copy-on-write between particles.
 
 use crate::cell::{Cell, CellGeometry};
-use crate::tile::{TILE_CELLS, TILE_SHIFT, TILE_SIDE, Tile, TilePool, log_odds_to_steps, steps_to_log_odds};
+use crate::tile::{
+    SharedTile, TILE_CELLS, TILE_SHIFT, TILE_SIDE, Tile, TilePool, log_odds_to_steps, steps_to_log_odds,
+};
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
 
 /// Configuration of an occupancy grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -79,7 +80,7 @@ pub struct OccupancyGrid {
     /// Size of the tile rectangle in tiles.
     tiles_w: i32,
     tiles_h: i32,
-    tiles: Vec<Option<Arc<Tile>>>,
+    tiles: Vec<Option<SharedTile>>,
 }
 
 /// A second increment for the cells of a run whose value (in fixed-point steps) lies in
@@ -297,12 +298,12 @@ impl OccupancyGrid {
     /// The tile in `entry`, made this grid's own: a fresh unknown tile where none was written, a
     /// copy where the tile is shared (both from `pool` when it has a spare).
     #[inline]
-    fn unique_tile<'a>(entry: &'a mut Option<Arc<Tile>>, pool: &TilePool) -> &'a mut Tile {
+    fn unique_tile<'a>(entry: &'a mut Option<SharedTile>, pool: &TilePool) -> &'a mut Tile {
         let tile = entry.get_or_insert_with(|| pool.unknown());
-        if Arc::get_mut(tile).is_none() {
+        if SharedTile::get_mut(tile).is_none() {
             *tile = pool.copy_of(tile);
         }
-        Arc::get_mut(tile).expect("tile is unique after copy-on-write")
+        SharedTile::get_mut(tile).expect("tile is unique after copy-on-write")
     }
 
     /// Adds `delta` to a cell's log-odds, clamped to the configured range. The cell must lie inside
@@ -398,12 +399,12 @@ impl OccupancyGrid {
     pub fn shares_tile_with(&self, other: &OccupancyGrid, cell: Cell) -> bool {
         let a = self.slot_of(cell).and_then(|(s, _)| self.tiles[s].as_ref());
         let b = other.slot_of(cell).and_then(|(s, _)| other.tiles[s].as_ref());
-        matches!((a, b), (Some(a), Some(b)) if Arc::ptr_eq(a, b))
+        matches!((a, b), (Some(a), Some(b)) if SharedTile::ptr_eq(a, b))
     }
 
     /// Pointers of the tiles in use, for measuring how much memory particles share.
     pub fn tile_ptrs(&self) -> impl Iterator<Item = *const Tile> + '_ {
-        self.tiles.iter().flatten().map(Arc::as_ptr)
+        self.tiles.iter().flatten().map(|t| t.as_ptr())
     }
 }
 

@@ -501,7 +501,9 @@ impl ParticleFilter {
     /// it the pool fills by itself from the tiles that resampling frees, reaching its high-water mark
     /// after a while.
     pub fn reserve_tiles(&mut self, spare_tiles: usize) {
-        while self.pool.len() < spare_tiles && self.pool.try_add(std::sync::Arc::new(crate::tile::Tile::unknown())) {}
+        while self.pool.len() < spare_tiles
+            && self.pool.try_add(crate::tile::SharedTile::new(crate::tile::Tile::unknown()))
+        {}
     }
 
     /// Spare tiles in the recycling pool right now.

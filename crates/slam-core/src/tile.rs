@@ -2,7 +2,13 @@
 //! filter's steady state does not touch the heap.
 
 use crossbeam_queue::ArrayQueue;
-use std::sync::Arc;
+
+/// The shared handle of a tile: `triomphe`'s `Arc`, not the standard library's. The map update
+/// asks every tile it writes whether it is unique (copy-on-write); `std::sync::Arc`, which
+/// supports weak references, answers with a locked compare-and-swap (a full barrier), `triomphe`
+/// (no weak references) with a plain load. Likelihood field, 1000 particles: 1 % to 6.5 % faster
+/// on two threads in six of six alternating pairs (`docs/performance.md`).
+pub type SharedTile = triomphe::Arc<Tile>;
 
 /// log2 of the tile side in cells.
 pub const TILE_SHIFT: i32 = 4;
@@ -56,7 +62,7 @@ impl Tile {
 /// a `Mutex<Vec>`) because particles copy tiles from many rayon workers at once, and its fixed
 /// capacity means pushing never allocates.
 pub struct TilePool {
-    spare: ArrayQueue<Arc<Tile>>,
+    spare: ArrayQueue<SharedTile>,
 }
 
 impl TilePool {
@@ -82,43 +88,43 @@ impl TilePool {
 
     /// Gives a tile back. Shared tiles are simply released (another map still uses them); a unique
     /// tile is kept if there is room, else freed.
-    pub fn recycle(&self, tile: Arc<Tile>) {
-        if Arc::strong_count(&tile) == 1 {
+    pub fn recycle(&self, tile: SharedTile) {
+        if SharedTile::count(&tile) == 1 {
             let _ = self.spare.push(tile);
         }
     }
 
     /// Adds a tile if there is room; `false` when the pool is full.
-    pub fn try_add(&self, tile: Arc<Tile>) -> bool {
+    pub fn try_add(&self, tile: SharedTile) -> bool {
         self.spare.push(tile).is_ok()
     }
 
     /// A uniquely owned tile holding a copy of `source`, from the pool when it has one.
-    pub fn copy_of(&self, source: &Tile) -> Arc<Tile> {
+    pub fn copy_of(&self, source: &Tile) -> SharedTile {
         match self.spare.pop() {
             Some(mut tile) => {
                 // Only unique tiles enter the pool, and nothing else can reach them there.
-                if let Some(t) = Arc::get_mut(&mut tile) {
+                if let Some(t) = SharedTile::get_mut(&mut tile) {
                     t.log_odds_steps.copy_from_slice(&source.log_odds_steps);
                     return tile;
                 }
-                Arc::new(source.clone())
+                SharedTile::new(source.clone())
             }
-            None => Arc::new(source.clone()),
+            None => SharedTile::new(source.clone()),
         }
     }
 
     /// A uniquely owned tile of unknown cells, from the pool when it has one.
-    pub fn unknown(&self) -> Arc<Tile> {
+    pub fn unknown(&self) -> SharedTile {
         match self.spare.pop() {
             Some(mut tile) => {
-                if let Some(t) = Arc::get_mut(&mut tile) {
+                if let Some(t) = SharedTile::get_mut(&mut tile) {
                     t.log_odds_steps.fill(0);
                     return tile;
                 }
-                Arc::new(Tile::unknown())
+                SharedTile::new(Tile::unknown())
             }
-            None => Arc::new(Tile::unknown()),
+            None => SharedTile::new(Tile::unknown()),
         }
     }
 }
