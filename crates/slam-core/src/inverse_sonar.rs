@@ -414,7 +414,8 @@ impl CellRun {
 }
 
 /// Cuts a row of a cone narrower than a half plane into at most three runs (occupied, free,
-/// occupied) without testing every cell: along a row the wedge, the reach disc, the disc short of
+/// occupied) without testing every cell. "Row" is meant in the [`LineFrame`] of the test: a line
+/// of cells along the runs, a column of the grid when the frame is transposed. Along a row the wedge, the reach disc, the disc short of
 /// the arc and the free wedge are each an interval, whose ends follow from the geometry (a chord, an
 /// edge crossing). Hand-written because this is the map update's hot path (three quarters of a
 /// filter step), and a per-cell test was most of it.
