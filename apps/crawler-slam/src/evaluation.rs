@@ -123,6 +123,18 @@ pub fn free_fraction(map: &OccupancyGrid, free_points: &[(f64, f64)]) -> f64 {
     mapped as f64 / free_points.len() as f64
 }
 
+/// The area of the cells `map` marks free, square metres.
+pub fn free_area_m2(map: &OccupancyGrid) -> f64 {
+    let Some((lo, hi)) = map.written_bounds() else {
+        return 0.0;
+    };
+    let free = (lo.iy..=hi.iy)
+        .flat_map(|iy| (lo.ix..=hi.ix).map(move |ix| Cell::new(ix, iy)))
+        .filter(|&c| map.state(c) == CellState::Free)
+        .count();
+    free as f64 * map.geometry().resolution_m().powi(2)
+}
+
 /// Centres of the wall cells that the sonars could sense from the true path.
 pub fn sensed_wall_points(world: &World, path: &[Pose2], geometry: &CrawlerGeometry) -> Vec<(f64, f64)> {
     let g = world.geometry();

@@ -14,7 +14,8 @@ pub(crate) const GOAL_ARRIVED: &str = "arrived: the estimate is within tolerance
 pub(crate) const GOAL_BLOCKED: &str =
     "blocked: two readings in a row put an echo within the sonar stop distance of the next step to the goal";
 
-/// A drive to `goal_m` with the default PID and sonar stop ([`ExploreConfig::default`]).
+/// A drive to `goal_m` with the explorer's PID and sonar stop (`[explore]`: `pid`,
+/// `sonar_stop_m`).
 #[derive(Debug, Clone)]
 pub(crate) struct GoalDrive {
     /// The goal, metres in the map frame.
@@ -26,10 +27,14 @@ pub(crate) struct GoalDrive {
 }
 
 impl GoalDrive {
-    /// A drive to `goal_m` that has not moved yet.
-    pub fn new(goal_m: (f64, f64)) -> Self {
-        let config = ExploreConfig::default();
-        Self { goal_m, pid: HeadingPid::new(config.pid), stop: SonarStop::new(config.sonar_stop_m), refused: false }
+    /// A drive to `goal_m` that has not moved yet, with `config`'s PID and sonar stop.
+    pub fn new(goal_m: (f64, f64), config: &ExploreConfig) -> Self {
+        Self {
+            goal_m,
+            pid: HeadingPid::new(config.pid.clone()),
+            stop: SonarStop::new(config.sonar_stop_m),
+            refused: false,
+        }
     }
 
     /// The next command from the estimated `pose` and the readings taken there, or why the drive
@@ -73,14 +78,14 @@ mod tests {
         wall_ahead[0] = SonarReading::Echo { range_m: 0.06 };
         // Facing the goal 1 m ahead: a step, unless the front sonar hears a wall 6 cm off: then it
         // stands still once, and ends on the second reading in a row.
-        let mut drive = GoalDrive::new((1.0, 0.0));
+        let mut drive = GoalDrive::new((1.0, 0.0), &ExploreConfig::default());
         let cmd = drive.next_command(&Pose2::default(), &mounts, &clear).unwrap();
         assert!(cmd.dx_m > 0.0, "{cmd:?}");
         let still = MotionCommand::new(0.0, 0.0, 0.0);
         assert_eq!(drive.next_command(&Pose2::default(), &mounts, &wall_ahead), Ok(still));
         assert_eq!(drive.next_command(&Pose2::default(), &mounts, &wall_ahead), Err(GOAL_BLOCKED));
         // A single stray echo: one standstill, then on.
-        let mut drive = GoalDrive::new((1.0, 0.0));
+        let mut drive = GoalDrive::new((1.0, 0.0), &ExploreConfig::default());
         assert_eq!(drive.next_command(&Pose2::default(), &mounts, &wall_ahead), Ok(still));
         assert!(drive.next_command(&Pose2::default(), &mounts, &clear).unwrap().dx_m > 0.0);
         assert_eq!(drive.next_command(&Pose2::default(), &mounts, &wall_ahead), Ok(still));

@@ -64,9 +64,13 @@ pub struct FilterReport {
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct ExplorationReport {
     /// Share of the true free space reachable from the start that the first filter's best map
-    /// marks free.
-    pub explored_fraction: f64,
-    /// Length of the true path, metres.
+    /// marks free; `null` for a real run (no true world to compare with).
+    pub explored_fraction: Option<f64>,
+    /// Area the first filter's best map marks free, square metres (what a real run can say about
+    /// its coverage).
+    pub mapped_free_m2: f64,
+    /// Length of the path, metres: the true one where every step has ground truth (simulated
+    /// runs), else the first filter's estimate.
     pub path_length_m: f64,
     /// Commands executed.
     pub steps: usize,
@@ -129,9 +133,10 @@ impl RunReport {
         );
         if let Some(e) = &self.exploration {
             out += &format!(
-                "exploration: {} | explored {:.1}% of the reachable free space | {} steps ({} over its trail; {} translations refused by the sonar stop), {:.1} m, {} collisions\n",
+                "exploration: {} | explored {} of the reachable free space, {:.1} m2 mapped free | {} steps ({} over its trail; {} translations refused by the sonar stop), {:.1} m, {} collisions\n",
                 e.stop_reason,
-                100.0 * e.explored_fraction,
+                e.explored_fraction.map_or("-".to_string(), |f| format!("{:.1}%", 100.0 * f)),
+                e.mapped_free_m2,
                 e.steps,
                 e.steps_over_trail,
                 e.sonar_stops,

@@ -47,7 +47,7 @@ pub enum Drive {
         open_loop: bool,
     },
     /// Autonomous exploration on the first filter's best map from its estimate.
-    Explore(ExploreConfig),
+    Explore,
     /// Drive to a point (metres, map frame) with the PID on the first filter's estimate.
     Goal {
         /// Goal x, metres.
@@ -82,6 +82,9 @@ pub struct SimRunPlan {
     pub crawler: SimCrawlerConfig,
     /// Who decides the commands.
     pub drive: Drive,
+    /// The explorer's settings (`[explore]`), for exploration runs and the PID and sonar stop of
+    /// goal drives (the crawler's radius is the geometry's).
+    pub explore: ExploreConfig,
 }
 
 /// What a plan is made from.
@@ -130,7 +133,7 @@ impl SimRunPlan {
         }
         let default_steps = match drive {
             Drive::Trajectory { .. } => trajectory.len(),
-            Drive::Explore(_) | Drive::Goal { .. } => DEFAULT_EXPLORE_STEPS,
+            Drive::Explore | Drive::Goal { .. } => DEFAULT_EXPLORE_STEPS,
         };
         let steps = steps.unwrap_or(default_steps);
         if let Drive::Goal { x_m, y_m } = drive
@@ -157,7 +160,6 @@ impl SimRunPlan {
         Ok(Self {
             world_name,
             world,
-            geometry,
             start,
             trajectory,
             steps,
@@ -166,6 +168,8 @@ impl SimRunPlan {
             base_filter,
             crawler: config.crawler.clone(),
             drive,
+            explore: ExploreConfig { robot_radius_m: geometry.radius_m, ..config.explore.clone() },
+            geometry,
         })
     }
 
@@ -175,10 +179,7 @@ impl SimRunPlan {
             filter: self.base_filter.clone(),
             crawler: self.crawler.clone(),
             filters: self.specs.iter().map(|s| s.name.clone()).collect(),
-            explore: match &self.drive {
-                Drive::Explore(c) => c.clone(),
-                _ => ExploreConfig::default(),
-            },
+            explore: self.explore.clone(),
         }
     }
 
@@ -230,14 +231,12 @@ impl SimRunPlan {
                     on_step();
                 }
             }
-            Drive::Explore(config) => {
-                let mut config = config.clone();
-                config.robot_radius_m = self.geometry.radius_m;
-                let mut explorer = Explorer::new(config);
+            Drive::Explore => {
+                let mut explorer = Explorer::new(self.explore.clone());
                 exploration = Some(self.explore(&mut session, &mut explorer, &mut on_step)?);
             }
             Drive::Goal { x_m, y_m } => {
-                let mut drive = GoalDrive::new((*x_m, *y_m));
+                let mut drive = GoalDrive::new((*x_m, *y_m), &self.explore);
                 let mut stop = format!("step budget of {} steps used up before reaching the goal", self.steps);
                 for _ in 0..self.steps {
                     let pose = session.filters[0].filter.estimate().mean;
@@ -253,7 +252,7 @@ impl SimRunPlan {
                     }
                 }
                 let reachable = reachable_free_points(&self.world, &self.start, self.geometry.radius_m);
-                exploration = Some(exploration_report(&session, self.start, &reachable, stop, Vec::new(), None));
+                exploration = Some(exploration_report(&session, self.start, Some(&reachable), stop, Vec::new(), None));
             }
         }
         session.finish_recording()?;
@@ -296,32 +295,36 @@ impl SimRunPlan {
             }
         }
         let stop = stop.unwrap_or_else(|| format!("step budget: {} steps used up with frontiers left", self.steps));
-        Ok(exploration_report(session, self.start, &reachable, stop, coverage, Some(explorer)))
+        Ok(exploration_report(session, self.start, Some(&reachable), stop, coverage, Some(explorer)))
     }
 }
 
 /// The exploration section of a session's report: the first filter's best map against
 /// `reachable` (the true free space reachable from where the exploration started, see
-/// [`reachable_free_points`]), the length of the true path from the session's `start`, and the
-/// whole session's steps and collisions, and the `explorer`'s counts (none for a goal drive).
-/// Shared by headless runs and the viewer.
+/// [`reachable_free_points`]; `None` for a real run), the length of the path from the session's
+/// `start` (true where every step has ground truth, else the first filter's estimate), the whole
+/// session's steps and collisions, and the `explorer`'s counts (none for a goal drive). Shared by
+/// headless runs, real runs and the viewer.
 pub(crate) fn exploration_report<S: CrawlerSource>(
     session: &Session<S>,
     start: Pose2,
-    reachable: &[(f64, f64)],
+    reachable: Option<&[(f64, f64)]>,
     stop_reason: String,
     coverage: Vec<(usize, f64)>,
     explorer: Option<&Explorer>,
 ) -> ExplorationReport {
-    let explored_fraction = crate::evaluation::free_fraction(&session.filters[0].filter.best_particle().map, reachable);
+    let map = &session.filters[0].filter.best_particle().map;
+    let truth: Option<Vec<Pose2>> = session.observations.iter().map(|o| o.truth).collect();
+    let path = truth.unwrap_or_else(|| session.filters[0].estimates.clone());
     let mut previous = start;
     let mut path_length_m = 0.0;
-    for p in session.observations.iter().filter_map(|o| o.truth) {
-        path_length_m += previous.distance_m(&p);
-        previous = p;
+    for p in &path {
+        path_length_m += previous.distance_m(p);
+        previous = *p;
     }
     ExplorationReport {
-        explored_fraction,
+        explored_fraction: reachable.map(|r| crate::evaluation::free_fraction(map, r)),
+        mapped_free_m2: crate::evaluation::free_area_m2(map),
         path_length_m,
         steps: session.commands.len(),
         collisions: session.collisions,

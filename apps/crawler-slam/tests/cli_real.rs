@@ -95,6 +95,34 @@ fn emulator_bridge_and_real_drive_fifty_steps_and_the_recording_replays() {
     assert_eq!(replayed["filters"][0]["mean_n_eff"], live["filters"][0]["mean_n_eff"], "replay reproduces the run");
 }
 
+/// `real --explore` explores on the first filter's map and reports its exploration section as a
+/// simulated run does, without the explored fraction (there is no true world to compare with):
+/// the area mapped free, the estimated path, the steps, and why it stopped.
+#[test]
+fn real_explore_reports_its_exploration_section() {
+    let Some((_emulator, _bridge, port)) = emulator_and_bridge() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let report = dir.path().join("explore.json");
+    let o = bin()
+        .args(["real", "--connect", &format!("tcp://127.0.0.1:{port}"), "--explore", "--steps", "40", "--no-record"])
+        .args(["--report", report.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let e = &r["exploration"];
+    assert!(e["explored_fraction"].is_null(), "{e}");
+    let steps = e["steps"].as_u64().unwrap();
+    assert!(steps > 0 && steps <= 40 && r["steps"] == steps, "{r}");
+    assert_eq!(e["collisions"], r["collisions"]);
+    let reason = e["stop_reason"].as_str().unwrap();
+    assert!(steps < 40 || reason == "step budget: 40 steps used up with frontiers left", "{reason}");
+    assert!(e["mapped_free_m2"].as_f64().unwrap() > 0.1, "{e}");
+    assert!(e["path_length_m"].as_f64().unwrap() > 0.0, "{e}");
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(table.contains("exploration: ") && table.contains("explored - of the reachable free space"), "{table}");
+}
+
 #[test]
 fn killing_real_mid_run_leaves_a_readable_recording() {
     let Some((_emulator, _bridge, port)) = emulator_and_bridge() else { return };

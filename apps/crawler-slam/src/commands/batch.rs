@@ -98,11 +98,7 @@ fn run_sweep(args: BatchRunArgs) -> Result<()> {
                 seed: id.seed,
                 filters: &sweep.filters,
                 config: &sweep.config,
-                drive: if sweep.explore {
-                    Drive::Explore(sweep.config.explore.clone())
-                } else {
-                    Drive::Trajectory { open_loop: sweep.open_loop }
-                },
+                drive: if sweep.explore { Drive::Explore } else { Drive::Trajectory { open_loop: sweep.open_loop } },
             })
             .with_context(|| format!("run {} ({} seed {})", id.run, id.world, id.seed))?;
             Ok((id, plan))

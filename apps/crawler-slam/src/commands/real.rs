@@ -4,7 +4,7 @@
 
 use anyhow::{Context, Result, bail};
 use crawler_io::{RemoteCrawler, RunMetadata, Timeouts};
-use explore::{ExploreDecision, Explorer};
+use explore::{ExploreConfig, ExploreDecision, Explorer};
 use sim::{Trajectory, default_world};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -20,6 +20,7 @@ use crate::run_archive::new_run_dir;
 use crate::run_config::RunConfig;
 use crate::run_output::{readings_csv, trajectories_csv};
 use crate::session::{CrawlerSource, Session};
+use crate::sim_run::exploration_report;
 use crate::sim_run::{DEFAULT_FILTER, GRID_EVERY_STEPS};
 
 /// Steps of the default trajectory when `--steps` is not given.
@@ -85,7 +86,9 @@ pub fn run(args: RealArgs) -> Result<()> {
 
     // The loop: an error (a disconnect, a protocol error) or Ctrl-C ends it, and what was seen
     // up to then is kept.
-    let mut explorer = args.explore.then(|| Explorer::new(config.explore.clone()));
+    let explore_config = ExploreConfig { robot_radius_m: geometry.radius_m, ..config.explore.clone() };
+    let mut explorer = args.explore.then(|| Explorer::new(explore_config));
+    let mut explorer_stop = None;
     let mut planned = trajectory.cycle(steps);
     let outcome: Result<String> = pool.install(|| {
         while session.commands.len() < steps {
@@ -98,7 +101,10 @@ pub fn run(args: RealArgs) -> Result<()> {
                     e.sense(&track.filter.geometry().sonars, session.latest_sonar());
                     match e.next_command(&track.filter.best_particle().map, &track.filter.estimate().mean) {
                         ExploreDecision::Move(c) => c,
-                        ExploreDecision::Stop(reason) => return Ok(format!("exploration stopped: {reason}")),
+                        ExploreDecision::Stop(reason) => {
+                            explorer_stop = Some(reason.to_string());
+                            return Ok(format!("exploration stopped: {reason}"));
+                        }
                     }
                 }
                 None => match planned.next() {
@@ -115,7 +121,21 @@ pub fn run(args: RealArgs) -> Result<()> {
     });
     let recorded = session.finish_recording();
     let position_only = true; // an external tracker gives positions only
-    let report = evaluate(&session, "real", None, args.seed, &EvaluationOptions { position_only_truth: position_only });
+    let mut report =
+        evaluate(&session, "real", None, args.seed, &EvaluationOptions { position_only_truth: position_only });
+    if let Some(e) = &explorer {
+        // Why the exploration ended: the explorer's own reason, else how the run did.
+        let stop_reason = match (explorer_stop, &outcome) {
+            (Some(reason), _) => reason,
+            (None, Err(err)) => format!("the run ended early: {err:#}"),
+            (None, Ok(_)) if session.commands.len() >= steps => {
+                format!("step budget: {steps} steps used up with frontiers left")
+            }
+            (None, Ok(how)) => how.clone(),
+        };
+        let start = session.source.start_pose();
+        report.exploration = Some(exploration_report(&session, start, None, stop_reason, Vec::new(), Some(e)));
+    }
     print!("{}", report.table());
     if let Some(path) = &args.report {
         std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")?;

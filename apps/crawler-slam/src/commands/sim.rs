@@ -41,7 +41,7 @@ pub fn run(args: SimArgs) -> Result<()> {
         filters: &args.filters,
         config: &config,
         drive: if args.explore {
-            Drive::Explore(config.explore.clone())
+            Drive::Explore
         } else if let Some((x_m, y_m)) = args.goal {
             Drive::Goal { x_m, y_m }
         } else {

@@ -20,7 +20,7 @@
 use anyhow::{Context, Result};
 use crawler_io::WorldEdit;
 use eframe::egui;
-use explore::{ExploreConfig, ExploreDecision, Explorer};
+use explore::{ExploreDecision, Explorer};
 use sim::{Operator, SimCrawler, Trajectory};
 use slam_core::angle::angle_diff_rad;
 use slam_core::{CrawlerGeometry, MotionCommand, Pose2};
@@ -189,8 +189,8 @@ impl SimApp {
         }
         let driver = match &plan.drive {
             Drive::Trajectory { open_loop } => trajectory_driver(&plan.trajectory, plan.start, plan.steps, *open_loop),
-            Drive::Explore(config) => Driver::Explore(Box::new(explorer(config, &plan.geometry))),
-            Drive::Goal { x_m, y_m } => Driver::Goal(GoalDrive::new((*x_m, *y_m))),
+            Drive::Explore => Driver::Explore(Box::new(Explorer::new(plan.explore.clone()))),
+            Drive::Goal { x_m, y_m } => Driver::Goal(GoalDrive::new((*x_m, *y_m), &plan.explore)),
         };
         let exploration = (!matches!(plan.drive, Drive::Trajectory { .. }))
             .then(|| ExplorationLog::start(&session.source.sim.crawler, matches!(plan.drive, Drive::Goal { .. })));
@@ -411,12 +411,8 @@ impl SimApp {
                 }
             }
             UserEvent::StartExploration => {
-                let config = match &self.plan.drive {
-                    Drive::Explore(c) => c.clone(),
-                    _ => ExploreConfig::default(),
-                };
                 self.replace_driver(
-                    Driver::Explore(Box::new(explorer(&config, &self.plan.geometry))),
+                    Driver::Explore(Box::new(Explorer::new(self.plan.explore.clone()))),
                     "a new exploration",
                 );
                 self.exploration = Some(ExplorationLog::start(&self.session.source.sim.crawler, false));
@@ -435,7 +431,7 @@ impl SimApp {
                 other => self.driver = other,
             },
             UserEvent::GoTo { x_m, y_m } => {
-                self.replace_driver(Driver::Goal(GoalDrive::new((x_m, y_m))), "a go-to goal");
+                self.replace_driver(Driver::Goal(GoalDrive::new((x_m, y_m), &self.plan.explore)), "a go-to goal");
                 self.exploration = Some(ExplorationLog::start(&self.session.source.sim.crawler, true));
                 self.snapshot.status = format!("driving to ({x_m:.2}, {y_m:.2}) on the first filter's estimate");
                 self.running = true;
@@ -589,7 +585,14 @@ impl SimApp {
             .unwrap_or_else(|| format!("the viewer was closed while {doing}, after {steps} steps"));
         let explorer = if log.goal { None } else { explorer.map(|e| &**e) };
         let start = self.plan.start;
-        Some(exploration_report(&self.session, start, &log.reachable, stop_reason, log.coverage.clone(), explorer))
+        Some(exploration_report(
+            &self.session,
+            start,
+            Some(&log.reachable),
+            stop_reason,
+            log.coverage.clone(),
+            explorer,
+        ))
     }
 
     /// Whether the run is over for `--quit-after-steps` and `--screenshot`: that many steps, or
@@ -655,12 +658,6 @@ fn trajectory_driver(trajectory: &Trajectory, from: Pose2, steps: usize, open_lo
     let operator = (!open_loop)
         .then(|| Operator::new(trajectory, from, steps, OPERATOR_MAX_CORRECTION_M, OPERATOR_MAX_CORRECTION_RAD));
     Driver::Trajectory { commands: trajectory.cycle(steps).collect(), next: 0, operator }
-}
-
-fn explorer(config: &ExploreConfig, geometry: &CrawlerGeometry) -> Explorer {
-    let mut config = config.clone();
-    config.robot_radius_m = geometry.radius_m;
-    Explorer::new(config)
 }
 
 #[cfg(test)]
@@ -739,7 +736,7 @@ mod tests {
             seed: 2,
             filters: &["likelihood-field:20".to_string()],
             config: &crate::run_config::RunConfig::default(),
-            drive: Drive::Explore(ExploreConfig::default()),
+            drive: Drive::Explore,
         })
         .unwrap()
     }
