@@ -70,7 +70,8 @@ pub struct ExplorationReport {
     /// its coverage).
     pub mapped_free_m2: f64,
     /// Length of the path, metres: the true one where every step has ground truth (simulated
-    /// runs), else the first filter's estimate.
+    /// runs, a real run whose `--ground-truth` track covers every step), else the first filter's
+    /// estimate.
     pub path_length_m: f64,
     /// Commands executed.
     pub steps: usize,

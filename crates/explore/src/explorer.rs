@@ -40,7 +40,9 @@ use slam_core::{Cell, MotionCommand, OccupancyGrid, Pose2, SonarMount, SonarRead
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ExploreConfig {
-    /// Radius of the robot's footprint, metres (default 0.08, the crawler's).
+    /// Radius of the robot's footprint, metres (default 0.08, the crawler's). The `crawler-slam`
+    /// commands set it to the crawler geometry's radius (a world's own crawler, else the default
+    /// one), whatever the `[explore]` table says, and record that value.
     pub robot_radius_m: f64,
     /// Clearance added to the radius for obstacle inflation, metres (default 0.05).
     pub inflation_margin_m: f64,

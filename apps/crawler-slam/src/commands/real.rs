@@ -62,6 +62,7 @@ pub fn run(args: RealArgs) -> Result<()> {
         _ => bail!("give exactly one of --connect tcp://HOST:PORT and --serial PATH"),
     };
     let geometry = slam_core::CrawlerGeometry::default();
+    let explore_config = ExploreConfig { robot_radius_m: geometry.radius_m, ..config.explore.clone() };
     let source = RemoteSource::new(crawler, geometry.clone(), truth);
 
     let archive: Option<PathBuf> = (!args.no_record && args.record.is_none()).then(|| new_run_dir("real"));
@@ -73,7 +74,7 @@ pub fn run(args: RealArgs) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new().build().context("starting the thread pool")?;
     let mut session = pool.install(|| Session::start(source, &specs, args.seed))?;
     if let Some(path) = &record {
-        let effective = RunConfig { filters: texts.clone(), ..config.clone() };
+        let effective = RunConfig { filters: texts.clone(), explore: explore_config.clone(), ..config.clone() };
         let metadata = RunMetadata {
             source: format!("real:{}", args.connect.as_deref().or(args.serial.as_deref()).unwrap_or("?")),
             config_toml: effective.to_toml(),
@@ -86,7 +87,6 @@ pub fn run(args: RealArgs) -> Result<()> {
 
     // The loop: an error (a disconnect, a protocol error) or Ctrl-C ends it, and what was seen
     // up to then is kept.
-    let explore_config = ExploreConfig { robot_radius_m: geometry.radius_m, ..config.explore.clone() };
     let mut explorer = args.explore.then(|| Explorer::new(explore_config));
     let mut explorer_stop = None;
     let mut planned = trajectory.cycle(steps);
