@@ -103,8 +103,10 @@ fn real_explore_reports_its_exploration_section() {
     let Some((_emulator, _bridge, port)) = emulator_and_bridge() else { return };
     let dir = tempfile::tempdir().unwrap();
     let report = dir.path().join("explore.json");
+    // Archived under the temporary folder's runs/, with the estimates in trajectories.csv.
     let o = bin()
-        .args(["real", "--connect", &format!("tcp://127.0.0.1:{port}"), "--explore", "--steps", "40", "--no-record"])
+        .current_dir(dir.path())
+        .args(["real", "--connect", &format!("tcp://127.0.0.1:{port}"), "--explore", "--steps", "40"])
         .args(["--report", report.to_str().unwrap()])
         .output()
         .unwrap();
@@ -118,7 +120,23 @@ fn real_explore_reports_its_exploration_section() {
     let reason = e["stop_reason"].as_str().unwrap();
     assert!(steps < 40 || reason == "step budget: 40 steps used up with frontiers left", "{reason}");
     assert!(e["mapped_free_m2"].as_f64().unwrap() > 0.1, "{e}");
-    assert!(e["path_length_m"].as_f64().unwrap() > 0.0, "{e}");
+    // No ground truth: the path is the first filter's estimate, from the origin (the start).
+    let run = std::fs::read_dir(dir.path().join("runs")).unwrap().next().unwrap().unwrap().path();
+    let csv = std::fs::read_to_string(run.join("trajectories.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let (ix, iy) =
+        (header.iter().position(|&h| h == "f0_x_m").unwrap(), header.iter().position(|&h| h == "f0_y_m").unwrap());
+    let mut previous = (0.0, 0.0);
+    let mut estimated_m = 0.0;
+    for line in csv.lines().skip(1) {
+        let v: Vec<&str> = line.split(',').collect();
+        let p: (f64, f64) = (v[ix].parse().unwrap(), v[iy].parse().unwrap());
+        estimated_m += ((p.0 - previous.0).powi(2) + (p.1 - previous.1).powi(2)).sqrt();
+        previous = p;
+    }
+    let path_m = e["path_length_m"].as_f64().unwrap();
+    // The CSV holds the estimates to the micrometre.
+    assert!(path_m > 0.1 && (path_m - estimated_m).abs() < 1e-4, "{path_m} against {estimated_m}");
     let table = String::from_utf8_lossy(&o.stdout);
     assert!(table.contains("exploration: ") && table.contains("explored - of the reachable free space"), "{table}");
 }
