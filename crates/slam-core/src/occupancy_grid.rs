@@ -155,7 +155,7 @@ impl TileWriter<'_> {
         let side = TILE_SIDE as usize;
         let last = last.min(side - 1);
         let index = match line {
-            TileLine::Row(row) | TileLine::Column(row) => row,
+            TileLine::Row(i) | TileLine::Column(i) => i,
         };
         if index >= side || first > last {
             return;

@@ -20,8 +20,7 @@ use crate::run_archive::new_run_dir;
 use crate::run_config::RunConfig;
 use crate::run_output::{readings_csv, trajectories_csv};
 use crate::session::{CrawlerSource, Session};
-use crate::sim_run::exploration_report;
-use crate::sim_run::{DEFAULT_FILTER, GRID_EVERY_STEPS};
+use crate::sim_run::{DEFAULT_FILTER, GRID_EVERY_STEPS, exploration_report};
 
 /// Steps of the default trajectory when `--steps` is not given.
 const DEFAULT_REAL_STEPS: usize = 100;
