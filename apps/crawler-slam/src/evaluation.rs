@@ -123,16 +123,17 @@ pub fn free_fraction(map: &OccupancyGrid, free_points: &[(f64, f64)]) -> f64 {
     mapped as f64 / free_points.len() as f64
 }
 
+/// The cells of `map` in the given state, over the rectangle its written tiles cover.
+fn cells_in_state(map: &OccupancyGrid, state: CellState) -> impl Iterator<Item = Cell> + '_ {
+    let (lo, hi) = map.written_bounds().unwrap_or((Cell::new(0, 0), Cell::new(-1, -1)));
+    (lo.iy..=hi.iy)
+        .flat_map(move |iy| (lo.ix..=hi.ix).map(move |ix| Cell::new(ix, iy)))
+        .filter(move |&c| map.state(c) == state)
+}
+
 /// The area of the cells `map` marks free, square metres.
 pub fn free_area_m2(map: &OccupancyGrid) -> f64 {
-    let Some((lo, hi)) = map.written_bounds() else {
-        return 0.0;
-    };
-    let free = (lo.iy..=hi.iy)
-        .flat_map(|iy| (lo.ix..=hi.ix).map(move |ix| Cell::new(ix, iy)))
-        .filter(|&c| map.state(c) == CellState::Free)
-        .count();
-    free as f64 * map.geometry().resolution_m().powi(2)
+    cells_in_state(map, CellState::Free).count() as f64 * map.geometry().resolution_m().powi(2)
 }
 
 /// Centres of the wall cells that the sonars could sense from the true path.
@@ -143,15 +144,8 @@ pub fn sensed_wall_points(world: &World, path: &[Pose2], geometry: &CrawlerGeome
 
 /// Centres of the occupied cells of a map.
 pub fn occupied_points(map: &OccupancyGrid) -> Vec<(f64, f64)> {
-    let Some((lo, hi)) = map.written_bounds() else {
-        return Vec::new();
-    };
     let g = map.geometry();
-    (lo.iy..=hi.iy)
-        .flat_map(|iy| (lo.ix..=hi.ix).map(move |ix| Cell::new(ix, iy)))
-        .filter(|&c| map.state(c) == CellState::Occupied)
-        .map(|c| g.center_of(c))
-        .collect()
+    cells_in_state(map, CellState::Occupied).map(|c| g.center_of(c)).collect()
 }
 
 /// Precision, recall and F1 of the map's occupied cells against the world, with a tolerance of one

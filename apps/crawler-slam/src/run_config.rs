@@ -23,6 +23,12 @@ pub struct RunConfig {
 }
 
 impl RunConfig {
+    /// The `[explore]` settings for a crawler of `geometry`: its radius replaces
+    /// `robot_radius_m` (the footprint the explorer inflates by is the one that collides).
+    pub fn explore_for(&self, geometry: &slam_core::CrawlerGeometry) -> ExploreConfig {
+        ExploreConfig { robot_radius_m: geometry.radius_m, ..self.explore.clone() }
+    }
+
     /// Reads a config file; errors name the file, line and column.
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading config {}", path.display()))?;

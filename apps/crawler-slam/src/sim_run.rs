@@ -168,7 +168,7 @@ impl SimRunPlan {
             base_filter,
             crawler: config.crawler.clone(),
             drive,
-            explore: ExploreConfig { robot_radius_m: geometry.radius_m, ..config.explore.clone() },
+            explore: config.explore_for(&geometry),
             geometry,
         })
     }

@@ -4,7 +4,7 @@
 
 use anyhow::{Context, Result, bail};
 use crawler_io::{RemoteCrawler, RunMetadata, Timeouts};
-use explore::{ExploreConfig, ExploreDecision, Explorer};
+use explore::{ExploreDecision, Explorer};
 use sim::{Trajectory, default_world};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -61,7 +61,7 @@ pub fn run(args: RealArgs) -> Result<()> {
         _ => bail!("give exactly one of --connect tcp://HOST:PORT and --serial PATH"),
     };
     let geometry = slam_core::CrawlerGeometry::default();
-    let explore_config = ExploreConfig { robot_radius_m: geometry.radius_m, ..config.explore.clone() };
+    let explore_config = config.explore_for(&geometry);
     let source = RemoteSource::new(crawler, geometry.clone(), truth);
 
     let archive: Option<PathBuf> = (!args.no_record && args.record.is_none()).then(|| new_run_dir("real"));
