@@ -205,7 +205,7 @@ impl ExploreConfig {
                 return Err(format!("{name} = {v}: must be a non-negative number of metres"));
             }
         }
-        Ok(())
+        self.pid.validate()
     }
 }
 

@@ -21,12 +21,23 @@
 //! (`dx, dy`) by `min(step_m, d)` while the PID turns it. Within `tolerance_m` of the goal the
 //! controller reports [`Steer::Arrived`].
 //!
+//! **Heading sweep** (`sweep_amplitude_rad = A > 0`, omnidirectional only). Four 15-degree sonar
+//! cones leave most directions between their axes unseen, so a wall corner met diagonally stays
+//! unseen until it lies ahead or abeam. With the sweep the PID steers to `phi_k + s_k` instead of
+//! `phi_k`, where `s_k` is a triangle wave of amplitude `A` that changes by `sweep_rate_rad` per
+//! command (0, r, 2r, ... A, ..., -A, ...), and the change `s_{k+1} - s_k` is fed forward into
+//! `omega_k` so that the heading follows the wave without lag. The translation still goes straight
+//! at the goal (its body-frame direction is `angdiff(phi_k, theta_k)`), so the path is the same and
+//! only the sonars look around: with `A = 45` degrees every direction lies in some cone once per
+//! period of `4 A / sweep_rate_rad` commands.
+//!
 //! A command translates first and then rotates ([`MotionCommand`]), so the translation uses the
 //! heading the robot has when the command starts.
 
 use serde::{Deserialize, Serialize};
 use slam_core::angle::angle_diff_rad;
 use slam_core::{Cell, CellGeometry, MotionCommand, Pose2};
+use std::f64::consts::FRAC_PI_2;
 
 /// Gains and limits of the point-based navigation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -53,6 +64,11 @@ pub struct PidConfig {
     /// Step sideways as well as forward (the crawler is omnidirectional); default false: walk
     /// forward and turn, as the seed's trajectories do.
     pub omnidirectional: bool,
+    /// Amplitude of the heading sweep around the direction to the goal, radians (module docs);
+    /// needs `omnidirectional`. Default 0: no sweep.
+    pub sweep_amplitude_rad: f64,
+    /// Change of the heading sweep per command, radians (default 10 degrees = 0.1745).
+    pub sweep_rate_rad: f64,
 }
 
 impl Default for PidConfig {
@@ -67,6 +83,50 @@ impl Default for PidConfig {
             max_walk_heading_error_rad: 45f64.to_radians(),
             tolerance_m: 0.05,
             omnidirectional: false,
+            sweep_amplitude_rad: 0.0,
+            sweep_rate_rad: 10f64.to_radians(),
+        }
+    }
+}
+
+impl PidConfig {
+    /// Checks the limits and the sweep; the message names the offending key (under `explore.pid`).
+    pub fn validate(&self) -> Result<(), String> {
+        let a = self.sweep_amplitude_rad;
+        if !(a.is_finite() && (0.0..=FRAC_PI_2).contains(&a)) {
+            return Err(format!("explore.pid.sweep_amplitude_rad = {a}: must lie in 0..=pi/2 radians"));
+        }
+        if a > 0.0 {
+            if !self.omnidirectional {
+                return Err("explore.pid.sweep_amplitude_rad > 0 needs explore.pid.omnidirectional = true (walking \
+                     forward with the heading swept would zigzag)"
+                    .to_string());
+            }
+            let r = self.sweep_rate_rad;
+            if !(r.is_finite() && r > 0.0 && r <= self.max_turn_rad) {
+                return Err(format!(
+                    "explore.pid.sweep_rate_rad = {r}: must be positive and at most max_turn_rad ({})",
+                    self.max_turn_rad
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The heading sweep's offset after `k` commands, radians: a triangle wave of amplitude
+    /// `sweep_amplitude_rad` and slope `sweep_rate_rad` per command, 0 at `k = 0` and rising first.
+    pub fn sweep_offset_rad(&self, k: u64) -> f64 {
+        let a = self.sweep_amplitude_rad;
+        if a <= 0.0 {
+            return 0.0;
+        }
+        let u = (k as f64 * self.sweep_rate_rad) % (4.0 * a);
+        if u < a {
+            u
+        } else if u < 3.0 * a {
+            2.0 * a - u
+        } else {
+            u - 4.0 * a
         }
     }
 }
@@ -86,12 +146,14 @@ pub struct HeadingPid {
     config: PidConfig,
     integral_rad: f64,
     previous_error_rad: Option<f64>,
+    /// Commands issued, the heading sweep's phase.
+    sweep_step: u64,
 }
 
 impl HeadingPid {
     /// A controller with zero state.
     pub fn new(config: PidConfig) -> Self {
-        Self { config, integral_rad: 0.0, previous_error_rad: None }
+        Self { config, integral_rad: 0.0, previous_error_rad: None, sweep_step: 0 }
     }
 
     /// The configuration.
@@ -99,10 +161,11 @@ impl HeadingPid {
         &self.config
     }
 
-    /// Clears the accumulated and the previous error.
+    /// Clears the accumulated and the previous error and restarts the heading sweep.
     pub fn reset(&mut self) {
         self.integral_rad = 0.0;
         self.previous_error_rad = None;
+        self.sweep_step = 0;
     }
 
     /// Forgets the previous error only (call when the goal jumps, so the derivative does not
@@ -125,17 +188,26 @@ impl HeadingPid {
             return Steer::Arrived;
         }
         let phi = gy.atan2(gx);
-        let error = angle_diff_rad(phi, pose.yaw_rad);
+        // The bearing of the goal in the body frame sets the translation; the PID steers to the
+        // goal's direction plus the sweep's offset (0 without a sweep).
+        let bearing = angle_diff_rad(phi, pose.yaw_rad);
+        let sweep = c.sweep_offset_rad(self.sweep_step);
+        let sweep_change = c.sweep_offset_rad(self.sweep_step + 1) - sweep;
+        self.sweep_step += 1;
+        let error = angle_diff_rad(phi + sweep, pose.yaw_rad);
         let derivative = self.previous_error_rad.map_or(0.0, |prev| angle_diff_rad(prev, error));
         self.integral_rad = (self.integral_rad + error).clamp(-c.integral_limit_rad, c.integral_limit_rad);
         self.previous_error_rad = Some(error);
-        let omega = c.kp * error + c.ki * self.integral_rad + c.kd * derivative;
+        let mut omega = c.kp * error + c.ki * self.integral_rad + c.kd * derivative;
+        if c.sweep_amplitude_rad > 0.0 {
+            omega += sweep_change;
+        }
         let dyaw = omega.clamp(-c.max_turn_rad, c.max_turn_rad);
         let length = c.step_m.min(distance_m);
         let (dx, dy) = if c.omnidirectional {
-            (length * error.cos(), length * error.sin())
-        } else if error.abs() <= c.max_walk_heading_error_rad {
-            (length * error.cos(), 0.0)
+            (length * bearing.cos(), length * bearing.sin())
+        } else if bearing.abs() <= c.max_walk_heading_error_rad {
+            (length * bearing.cos(), 0.0)
         } else {
             (0.0, 0.0)
         };

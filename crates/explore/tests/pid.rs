@@ -138,3 +138,64 @@ fn configs_parse_from_toml_with_defaults_and_reject_unknown_keys() {
     let round = toml::to_string(&ExploreConfig::default()).unwrap();
     assert_eq!(toml::from_str::<ExploreConfig>(&round).unwrap(), ExploreConfig::default());
 }
+
+#[test]
+fn sweep_offset_is_a_triangle_wave() {
+    let config = PidConfig {
+        omnidirectional: true,
+        sweep_amplitude_rad: 30f64.to_radians(),
+        sweep_rate_rad: 10f64.to_radians(),
+        ..PidConfig::default()
+    };
+    // 0, 10, 20, 30, 20, 10, 0, -10, -20, -30, -20, -10, 0 degrees: a period of 4 A / r = 12.
+    let expected = [0.0, 10.0, 20.0, 30.0, 20.0, 10.0, 0.0, -10.0, -20.0, -30.0, -20.0, -10.0, 0.0];
+    for (k, deg) in expected.iter().enumerate() {
+        let got = config.sweep_offset_rad(k as u64).to_degrees();
+        assert!((got - deg).abs() < 1e-9, "k = {k}: {got} degrees, expected {deg}");
+        assert!((config.sweep_offset_rad(k as u64 + 12) - config.sweep_offset_rad(k as u64)).abs() < 1e-9);
+    }
+    assert_eq!(PidConfig::default().sweep_offset_rad(5), 0.0);
+}
+
+/// With the sweep, a long straight walk keeps stepping straight at the goal (the path is the
+/// same) while the heading swings to both sides of the goal's direction by nearly the amplitude.
+#[test]
+fn sweep_swings_the_heading_but_walks_straight_at_the_goal() {
+    let amplitude = 40f64.to_radians(); // a multiple of the default rate (10 degrees): the wave reaches it
+    let config = PidConfig { omnidirectional: true, sweep_amplitude_rad: amplitude, ..PidConfig::default() };
+    let goal = (3.0, 0.0);
+    let mut pid = HeadingPid::new(config.clone());
+    let mut pose = Pose2::new(0.0, 0.0, 0.0);
+    let (mut lowest, mut highest) = (0.0f64, 0.0f64);
+    let mut steps = 0;
+    while let Steer::Move(cmd) = pid.step(&pose, goal) {
+        assert!(cmd.dyaw_rad.abs() <= config.max_turn_rad + 1e-12);
+        pose = cmd.apply(&pose);
+        assert!(pose.y_m.abs() < 1e-9, "left the straight line: {pose:?}");
+        lowest = lowest.min(pose.yaw_rad);
+        highest = highest.max(pose.yaw_rad);
+        steps += 1;
+        assert!(steps < 100, "did not arrive");
+    }
+    assert!((pose.x_m - goal.0).abs() <= config.tolerance_m);
+    // Straight steps only: the sweep costs no extra commands.
+    assert_eq!(steps, (goal.0 / config.step_m).ceil() as usize - 1);
+    assert!(highest > 0.9 * amplitude && highest < amplitude + 0.05, "swung left to {highest}");
+    assert!(lowest < -0.9 * amplitude && lowest > -amplitude - 0.05, "swung right to {lowest}");
+}
+
+#[test]
+fn sweep_needs_the_omnidirectional_walk_and_a_bounded_rate() {
+    let swept = PidConfig { sweep_amplitude_rad: 0.5, ..PidConfig::default() };
+    assert!(swept.validate().unwrap_err().contains("omnidirectional"));
+    let too_fast = PidConfig { omnidirectional: true, sweep_rate_rad: 1.0, ..swept.clone() };
+    assert!(too_fast.validate().unwrap_err().contains("sweep_rate_rad"));
+    let too_wide = PidConfig { omnidirectional: true, sweep_amplitude_rad: 2.0, ..PidConfig::default() };
+    assert!(too_wide.validate().unwrap_err().contains("sweep_amplitude_rad"));
+    assert!(PidConfig { omnidirectional: true, ..swept }.validate().is_ok());
+    let explore = ExploreConfig {
+        pid: PidConfig { sweep_amplitude_rad: 0.5, ..PidConfig::default() },
+        ..ExploreConfig::default()
+    };
+    assert!(explore.validate().is_err(), "the explore config checks its PID");
+}

@@ -41,6 +41,11 @@ pub struct InverseSonarConfig {
     pub free_log_odds: f64,
     /// Depth of the occupied band in metres, centred on the measured range (default 0.08).
     pub obstacle_depth_m: f64,
+    /// Shift of the occupied band's centre beyond the measured range, metres (0..=depth/2,
+    /// default 0: centred, as PR Table 9.2). The echo comes from the nearest surface in the cone,
+    /// so the obstacle lies at and beyond the range; a shift keeps the band off the free cell in
+    /// front of the surface, whose centre a centred band covers whenever it lies within depth/2.
+    pub obstacle_offset_m: f64,
     /// Share of the half opening, around the axis, that receives free updates (0..=1, default 1).
     pub free_cone_fraction: f64,
     /// How far a no-echo reading clears along the axis, in metres (default 1.0; 0 disables).
@@ -76,6 +81,7 @@ impl Default for InverseSonarConfig {
             occupied_log_odds: 0.9,
             free_log_odds: -0.4,
             obstacle_depth_m: 0.08,
+            obstacle_offset_m: 0.0,
             free_cone_fraction: 1.0,
             no_echo_clear_m: 1.0,
             known_free_arc_factor: 0.25,
@@ -95,7 +101,10 @@ pub struct InverseSonarModel {
     free: i16,
     /// The free increment for cells known occupied.
     free_switch: DeltaSwitch,
-    half_depth_m: f64,
+    /// The occupied band reaches this far short of the measured range (depth/2 - offset).
+    arc_before_m: f64,
+    /// The occupied band reaches this far beyond the measured range (depth/2 + offset).
+    arc_beyond_m: f64,
     free_cone_fraction: f64,
     no_echo_clear_m: f64,
 }
@@ -120,7 +129,8 @@ impl InverseSonarModel {
                     (config.free_log_odds * config.known_occupied_free_factor.clamp(0.0, 1.0)) as f32,
                 ),
             },
-            half_depth_m: 0.5 * config.obstacle_depth_m,
+            arc_before_m: 0.5 * config.obstacle_depth_m - config.obstacle_offset_m,
+            arc_beyond_m: 0.5 * config.obstacle_depth_m + config.obstacle_offset_m,
             free_cone_fraction: config.free_cone_fraction.clamp(0.0, 1.0),
             no_echo_clear_m: config.no_echo_clear_m,
         }
@@ -129,8 +139,9 @@ impl InverseSonarModel {
     /// Integrates one reading taken by a sensor at `world_from_sensor` into `grid`.
     ///
     /// Every cell whose centre lies inside the cone is considered once: on the arc
-    /// `|r - z| <= depth/2` it gains `occupied_log_odds` (times `known_free_arc_factor` when it
-    /// held less than `known_free_log_odds` before this reading); short of it (`r < z - depth/2`)
+    /// `|r - z - offset| <= depth/2` it gains `occupied_log_odds` (times `known_free_arc_factor` when it
+    /// held less than `known_free_log_odds` before this reading); short of it
+    /// (`r < z + offset - depth/2`)
     /// and within the free part of the cone it gains `free_log_odds` (times
     /// `known_occupied_free_factor` when it held more than `known_occupied_log_odds`); beyond the
     /// arc nothing changes. A no-echo reading only clears, up to `no_echo_clear_m`. The thresholds
@@ -145,7 +156,7 @@ impl InverseSonarModel {
     ) {
         let echo_m = reading.range_m().filter(|&z| z < mount.max_range_m);
         let reach_m = match echo_m {
-            Some(z) => z + self.half_depth_m,
+            Some(z) => z + self.arc_beyond_m,
             None => self.no_echo_clear_m.min(mount.max_range_m),
         };
         let pose_is_finite =
@@ -191,7 +202,7 @@ impl InverseSonarModel {
         let (sin, cos) = frame.swap(s, c);
         let (run_min, line_min) = frame.swap(min.ix, min.iy);
         let (run_max, line_max) = frame.swap(max.ix, max.iy);
-        let arc_start_m = echo_m.map_or(f64::INFINITY, |z| z - self.half_depth_m);
+        let arc_start_m = echo_m.map_or(f64::INFINITY, |z| z - self.arc_before_m);
         let test = ConeCellTest {
             run_origin_m,
             sin,
@@ -306,7 +317,7 @@ impl LineFrame {
 }
 
 /// The model's per-cell test: a cell whose centre lies inside the cone (`along > 0`,
-/// `across <= along * tan(half)`, `r <= reach`) gains `occupied` on the arc (`|r - z| <= depth/2`)
+/// `across <= along * tan(half)`, `r <= reach`) gains `occupied` on the arc (`|r - z - offset| <= depth/2`)
 /// and `free` short of it when near the axis (`across <= along * tan(free part)`). Distances are
 /// compared squared (`r^2` against squared thresholds): the same test in exact arithmetic, and
 /// without a square root per cell. Coordinates are those of a [`LineFrame`]: along the runs and
@@ -572,6 +583,7 @@ mod tests {
             occupied_log_odds: 1.0,
             free_log_odds: -0.5,
             obstacle_depth_m: 0.1,
+            obstacle_offset_m: 0.0,
             free_cone_fraction: 0.5,
             no_echo_clear_m: 0.6,
             known_free_arc_factor: 0.25,
@@ -603,6 +615,28 @@ mod tests {
         assert_eq!(g.log_odds(Cell::new(6, 0)), 0.0);
         // Behind the sensor: untouched.
         assert_eq!(g.log_odds(Cell::new(-1, 0)), 0.0);
+    }
+
+    /// The same reading with the band shifted 0.05 m beyond the range: the arc is
+    /// `0.55 <= r <= 0.65`, so cells 0..=4 (r <= 0.45) are free, cells 5 and 6 (r = 0.55, 0.65) on
+    /// the arc, cell 7 (r = 0.75) untouched. With an echo at 0.58 instead, cell 5 (0.55 < 0.58) is
+    /// short of the arc and free: a centred band (0.53..0.63) would have marked it occupied.
+    #[test]
+    fn a_shifted_band_lies_beyond_the_range() {
+        let (mut g, _, mount, pool) = setup();
+        let model = InverseSonarModel::new(&InverseSonarConfig { obstacle_offset_m: 0.05, ..setup_config() });
+        let pose = Pose2::new(0.0, 0.05, 0.0);
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.55 }, &pool);
+        let row: Vec<f32> = (0..=7).map(|ix| g.log_odds(Cell::new(ix, 0))).collect();
+        assert_eq!(row, [-0.5, -0.5, -0.5, -0.5, -0.5, 1.0, 1.0, 0.0]);
+        let (mut g, _, _, _) = setup();
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.58 }, &pool);
+        let row: Vec<f32> = (0..=7).map(|ix| g.log_odds(Cell::new(ix, 0))).collect();
+        assert_eq!(row, [-0.5, -0.5, -0.5, -0.5, -0.5, -0.5, 1.0, 0.0]);
+        let centred = InverseSonarModel::new(&setup_config());
+        let (mut g, _, _, _) = setup();
+        centred.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.58 }, &pool);
+        assert_eq!(g.log_odds(Cell::new(5, 0)), 1.0);
     }
 
     /// Off-axis cells: row iy = 1 (centre y = 0.15, 0.1 m off the axis). The cone's half opening is
@@ -703,7 +737,7 @@ mod tests {
     ) {
         let echo_m = reading.range_m().filter(|&z| z < mount.max_range_m);
         let reach_m = match echo_m {
-            Some(z) => z + model.half_depth_m,
+            Some(z) => z + model.arc_beyond_m,
             None => model.no_echo_clear_m.min(mount.max_range_m),
         };
         if reach_m <= 0.0 {
@@ -731,9 +765,10 @@ mod tests {
                 if along <= 0.0 || across > along * tan_half || r_sq > reach_m * reach_m {
                     continue;
                 }
-                // On the arc: z - depth/2 <= r (r <= z + depth/2 = reach holds already).
+                // On the arc: z + offset - depth/2 <= r (r <= z + offset + depth/2 = reach holds
+                // already).
                 let value = grid.log_odds(cell);
-                let delta = match echo_m.map(|z| z - model.half_depth_m) {
+                let delta = match echo_m.map(|z| z - model.arc_before_m) {
                     Some(start) if start <= 0.0 || r_sq >= start * start => {
                         if value < known_free {
                             scaled(config.occupied_log_odds, config.known_free_arc_factor)
@@ -798,6 +833,7 @@ mod tests {
             x in -3.0f64..3.0, y in -3.0f64..3.0, yaw in -7.0f64..7.0,
             range in 0.0f64..4.5, no_echo in proptest::bool::ANY, longer_first_m in 0.0f64..1.0,
             opening_deg in 5.0f64..200.0, fraction in 0.0f64..=1.0, depth in 0.0f64..0.3,
+            offset_share in 0.0f64..=1.0,
             clear in 0.0f64..3.0, passes in 1usize..=6, known_free in 0.0f64..=1.0,
             known_free_below in -2.5f64..0.5, known_occupied in 0.0f64..=1.0,
             known_occupied_above in -0.5f64..4.0,
@@ -806,6 +842,7 @@ mod tests {
             let config = InverseSonarConfig {
                 free_cone_fraction: fraction,
                 obstacle_depth_m: depth,
+                obstacle_offset_m: 0.5 * depth * offset_share,
                 no_echo_clear_m: clear,
                 known_free_arc_factor: known_free,
                 known_free_log_odds: known_free_below,

@@ -157,6 +157,12 @@ impl FilterConfig {
         check(s.occupied_log_odds > 0.0, "inverse_sonar.occupied_log_odds", s.occupied_log_odds, "must be positive")?;
         check(s.free_log_odds < 0.0, "inverse_sonar.free_log_odds", s.free_log_odds, "must be negative")?;
         check(pos(s.obstacle_depth_m), "inverse_sonar.obstacle_depth_m", s.obstacle_depth_m, "must be positive")?;
+        check(
+            (0.0..=0.5 * s.obstacle_depth_m).contains(&s.obstacle_offset_m),
+            "inverse_sonar.obstacle_offset_m",
+            s.obstacle_offset_m,
+            "must be in [0, obstacle_depth_m / 2] (the band holds the measured range)",
+        )?;
         for (n, v) in [
             ("inverse_sonar.free_cone_fraction", s.free_cone_fraction),
             ("inverse_sonar.known_free_arc_factor", s.known_free_arc_factor),
