@@ -29,7 +29,10 @@
 //! `omega_k` so that the heading follows the wave without lag. The translation still goes straight
 //! at the goal (its body-frame direction is `angdiff(phi_k, theta_k)`), so the path is the same and
 //! only the sonars look around: with `A = 45` degrees every direction lies in some cone once per
-//! period of `4 A / sweep_rate_rad` commands.
+//! period of `4 A / sweep_rate_rad` commands. Measured in exploration (`docs/experiments.md`, "The
+//! occupied band behind the echo"): on the loop it collides no more often than the forward walk
+//! (the omnidirectional walk without it collides more), but on the Intel building 7 of 8 sweeping
+//! runs collided against 4 of 8, so it is off by default.
 //!
 //! A command translates first and then rotates ([`MotionCommand`]), so the translation uses the
 //! heading the robot has when the command starts.

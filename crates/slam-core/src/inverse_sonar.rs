@@ -11,6 +11,10 @@
 //!   (`known_free_arc_factor`, `known_free_log_odds`): the echo more likely came from the arc's
 //!   other cells, so an oblique wall's wide arc does not paint a band of occupied cells into the
 //!   free space in front of it;
+//! - the occupied band lies behind the measured range, `[z, z + depth]` (`arc_before_range_m`,
+//!   default 0; PR Table 9.2 centres it on `z`): the echo comes from the nearest surface in the
+//!   cone, and a centred band marks the free cell in front of it occupied whenever that cell's
+//!   centre lies within `depth / 2` of the surface, so every wall was drawn a cell into the room;
 //! - free updates can be limited to the cone's axis (`free_cone_fraction`), for sonars that miss
 //!   walls seen at a glancing angle (specular reflection). The default clears the whole cone: the
 //!   simulated sonar returns the nearest echo inside its cone, so everything short of it is free.
@@ -39,13 +43,16 @@ pub struct InverseSonarConfig {
     pub occupied_log_odds: f64,
     /// Log-odds added to cells short of the measured range (default -0.4, p = 0.40).
     pub free_log_odds: f64,
-    /// Depth of the occupied band in metres, centred on the measured range (default 0.08).
+    /// Depth of the occupied band in metres (default 0.08).
     pub obstacle_depth_m: f64,
-    /// Shift of the occupied band's centre beyond the measured range, metres (0..=depth/2,
-    /// default 0: centred, as PR Table 9.2). The echo comes from the nearest surface in the cone,
-    /// so the obstacle lies at and beyond the range; a shift keeps the band off the free cell in
-    /// front of the surface, whose centre a centred band covers whenever it lies within depth/2.
-    pub obstacle_offset_m: f64,
+    /// How far short of the measured range `z` the occupied band begins, metres
+    /// (0..=`obstacle_depth_m`). Default 0: the band is `[z, z + depth]`, because the echo comes
+    /// from the nearest surface in the cone and the obstacle lies at and beyond it; `depth / 2`
+    /// centres the band on `z` as PR Table 9.2 does, which also covers the free cell in front of
+    /// the surface whenever its centre lies within `depth / 2` of it and draws walls thick into
+    /// the free space. Over 36 loop explorations: +0.035 explored (SE 0.011) against the centred
+    /// band (`docs/experiments.md`, "The occupied band behind the echo").
+    pub arc_before_range_m: f64,
     /// Share of the half opening, around the axis, that receives free updates (0..=1, default 1).
     pub free_cone_fraction: f64,
     /// How far a no-echo reading clears along the axis, in metres (default 1.0; 0 disables).
@@ -75,13 +82,21 @@ pub struct InverseSonarConfig {
     pub known_occupied_log_odds: f64,
 }
 
+impl InverseSonarConfig {
+    /// How far beyond the measured range the occupied band's centre lies, metres
+    /// (`depth / 2 - arc_before_range_m`): where the likelihood field takes its endpoints.
+    pub fn band_centre_beyond_range_m(&self) -> f64 {
+        0.5 * self.obstacle_depth_m - self.arc_before_range_m
+    }
+}
+
 impl Default for InverseSonarConfig {
     fn default() -> Self {
         Self {
             occupied_log_odds: 0.9,
             free_log_odds: -0.4,
             obstacle_depth_m: 0.08,
-            obstacle_offset_m: 0.0,
+            arc_before_range_m: 0.0,
             free_cone_fraction: 1.0,
             no_echo_clear_m: 1.0,
             known_free_arc_factor: 0.25,
@@ -101,9 +116,9 @@ pub struct InverseSonarModel {
     free: i16,
     /// The free increment for cells known occupied.
     free_switch: DeltaSwitch,
-    /// The occupied band reaches this far short of the measured range (depth/2 - offset).
+    /// The occupied band begins this far short of the measured range.
     arc_before_m: f64,
-    /// The occupied band reaches this far beyond the measured range (depth/2 + offset).
+    /// The occupied band ends this far beyond the measured range (depth - `arc_before_m`).
     arc_beyond_m: f64,
     free_cone_fraction: f64,
     no_echo_clear_m: f64,
@@ -129,8 +144,8 @@ impl InverseSonarModel {
                     (config.free_log_odds * config.known_occupied_free_factor.clamp(0.0, 1.0)) as f32,
                 ),
             },
-            arc_before_m: 0.5 * config.obstacle_depth_m - config.obstacle_offset_m,
-            arc_beyond_m: 0.5 * config.obstacle_depth_m + config.obstacle_offset_m,
+            arc_before_m: config.arc_before_range_m,
+            arc_beyond_m: config.obstacle_depth_m - config.arc_before_range_m,
             free_cone_fraction: config.free_cone_fraction.clamp(0.0, 1.0),
             no_echo_clear_m: config.no_echo_clear_m,
         }
@@ -139,9 +154,8 @@ impl InverseSonarModel {
     /// Integrates one reading taken by a sensor at `world_from_sensor` into `grid`.
     ///
     /// Every cell whose centre lies inside the cone is considered once: on the arc
-    /// `|r - z - offset| <= depth/2` it gains `occupied_log_odds` (times `known_free_arc_factor` when it
-    /// held less than `known_free_log_odds` before this reading); short of it
-    /// (`r < z + offset - depth/2`)
+    /// `z - before <= r <= z - before + depth` it gains `occupied_log_odds` (times `known_free_arc_factor` when it
+    /// held less than `known_free_log_odds` before this reading); short of it (`r < z - before`)
     /// and within the free part of the cone it gains `free_log_odds` (times
     /// `known_occupied_free_factor` when it held more than `known_occupied_log_odds`); beyond the
     /// arc nothing changes. A no-echo reading only clears, up to `no_echo_clear_m`. The thresholds
@@ -317,7 +331,7 @@ impl LineFrame {
 }
 
 /// The model's per-cell test: a cell whose centre lies inside the cone (`along > 0`,
-/// `across <= along * tan(half)`, `r <= reach`) gains `occupied` on the arc (`|r - z - offset| <= depth/2`)
+/// `across <= along * tan(half)`, `r <= reach`) gains `occupied` on the arc (`z - before <= r <= z - before + depth`)
 /// and `free` short of it when near the axis (`across <= along * tan(free part)`). Distances are
 /// compared squared (`r^2` against squared thresholds): the same test in exact arithmetic, and
 /// without a square root per cell. Coordinates are those of a [`LineFrame`]: along the runs and
@@ -583,7 +597,7 @@ mod tests {
             occupied_log_odds: 1.0,
             free_log_odds: -0.5,
             obstacle_depth_m: 0.1,
-            obstacle_offset_m: 0.0,
+            arc_before_range_m: 0.05,
             free_cone_fraction: 0.5,
             no_echo_clear_m: 0.6,
             known_free_arc_factor: 0.25,
@@ -617,14 +631,14 @@ mod tests {
         assert_eq!(g.log_odds(Cell::new(-1, 0)), 0.0);
     }
 
-    /// The same reading with the band shifted 0.05 m beyond the range: the arc is
-    /// `0.55 <= r <= 0.65`, so cells 0..=4 (r <= 0.45) are free, cells 5 and 6 (r = 0.55, 0.65) on
+    /// The same reading with the band beginning at the range (the default; the hand-computed
+    /// tests above centre it on the range): the arc is `0.55 <= r <= 0.65`, so cells 0..=4 (r <= 0.45) are free, cells 5 and 6 (r = 0.55, 0.65) on
     /// the arc, cell 7 (r = 0.75) untouched. With an echo at 0.58 instead, cell 5 (0.55 < 0.58) is
     /// short of the arc and free: a centred band (0.53..0.63) would have marked it occupied.
     #[test]
     fn a_shifted_band_lies_beyond_the_range() {
         let (mut g, _, mount, pool) = setup();
-        let model = InverseSonarModel::new(&InverseSonarConfig { obstacle_offset_m: 0.05, ..setup_config() });
+        let model = InverseSonarModel::new(&InverseSonarConfig { arc_before_range_m: 0.0, ..setup_config() });
         let pose = Pose2::new(0.0, 0.05, 0.0);
         model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.55 }, &pool);
         let row: Vec<f32> = (0..=7).map(|ix| g.log_odds(Cell::new(ix, 0))).collect();
@@ -765,8 +779,7 @@ mod tests {
                 if along <= 0.0 || across > along * tan_half || r_sq > reach_m * reach_m {
                     continue;
                 }
-                // On the arc: z + offset - depth/2 <= r (r <= z + offset + depth/2 = reach holds
-                // already).
+                // On the arc: z - before <= r (r <= z - before + depth = reach holds already).
                 let value = grid.log_odds(cell);
                 let delta = match echo_m.map(|z| z - model.arc_before_m) {
                     Some(start) if start <= 0.0 || r_sq >= start * start => {
@@ -833,7 +846,7 @@ mod tests {
             x in -3.0f64..3.0, y in -3.0f64..3.0, yaw in -7.0f64..7.0,
             range in 0.0f64..4.5, no_echo in proptest::bool::ANY, longer_first_m in 0.0f64..1.0,
             opening_deg in 5.0f64..200.0, fraction in 0.0f64..=1.0, depth in 0.0f64..0.3,
-            offset_share in 0.0f64..=1.0,
+            before_share in 0.0f64..=1.0,
             clear in 0.0f64..3.0, passes in 1usize..=6, known_free in 0.0f64..=1.0,
             known_free_below in -2.5f64..0.5, known_occupied in 0.0f64..=1.0,
             known_occupied_above in -0.5f64..4.0,
@@ -842,7 +855,7 @@ mod tests {
             let config = InverseSonarConfig {
                 free_cone_fraction: fraction,
                 obstacle_depth_m: depth,
-                obstacle_offset_m: 0.5 * depth * offset_share,
+                arc_before_range_m: depth * before_share,
                 no_echo_clear_m: clear,
                 known_free_arc_factor: known_free,
                 known_free_log_odds: known_free_below,

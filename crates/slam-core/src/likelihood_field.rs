@@ -69,6 +69,8 @@ pub struct LikelihoodField {
     arc_points: usize,
     resolution_m: f64,
     table_max_range_m: f64,
+    /// How far beyond the measured range the endpoint is taken, metres ([`Self::with_endpoint_offset_m`]).
+    endpoint_offset_m: f64,
 }
 
 impl LikelihoodField {
@@ -91,6 +93,7 @@ impl LikelihoodField {
             arc_points: config.arc_points.max(1),
             resolution_m,
             table_max_range_m: max_range_m,
+            endpoint_offset_m: 0.0,
         };
         let mut log_p: Vec<f64> = model
             .offsets
@@ -102,6 +105,20 @@ impl LikelihoodField {
         log_p.push(model.likelihood_at_distance(config.search_radius_m, max_range_m).ln());
         model.log_p = log_p;
         model
+    }
+
+    /// Takes each endpoint `offset_m` beyond the measured range. The filter sets it to where the
+    /// inverse sonar model centres an echo's occupied band
+    /// ([`InverseSonarConfig::band_centre_beyond_range_m`](crate::inverse_sonar::InverseSonarConfig::band_centre_beyond_range_m);
+    /// 0.04 m by default, where the band begins at the range): an endpoint at the band's centre
+    /// scores a pose without pulling it towards the wall. At the measured range itself, with the
+    /// band behind it, a pose up to the band's depth nearer the wall puts the endpoint inside the
+    /// band, at distance 0, and scores as well as the true one (measured: the likelihood field's
+    /// median ATE over 36 loop trajectories 0.265 m that way, 0.176 m with the endpoint at the
+    /// centre, 0.214 m with the centred band of PR Table 9.2).
+    pub fn with_endpoint_offset_m(mut self, offset_m: f64) -> Self {
+        self.endpoint_offset_m = offset_m;
+        self
     }
 
     /// `z_hit N(d; 0, sigma) + z_rand / z_max` for an endpoint `d` metres from the nearest obstacle.
@@ -158,6 +175,7 @@ impl LikelihoodField {
         let Some(z) = reading.range_m().filter(|&z| z < mount.max_range_m) else {
             return 0.0;
         };
+        let z = z + self.endpoint_offset_m;
         let geometry = grid.geometry();
         let mut best = f64::NEG_INFINITY;
         for k in 0..self.arc_points {
@@ -203,6 +221,21 @@ mod tests {
         let pose = Pose2::new(0.05, 0.05, 0.0);
         let l = lf.log_likelihood(&g, &pose, &mount, SonarReading::Echo { range_m: 1.0 });
         assert!((l - (3.191538f64 + 0.05).ln()).abs() < 1e-5, "{l}");
+    }
+
+    /// With the endpoint taken 0.05 m beyond the range, an echo at 0.95 m lands on the wall cell
+    /// (x = 1.05 m, cell 10): the same score as an echo at 1.0 without the offset; an echo at 1.0
+    /// lands at 1.10 m, cell 11, one cell (0.1 m) beyond the wall: p = 3.191538 exp(-0.5) + 0.05.
+    #[test]
+    fn the_endpoint_offset_moves_the_endpoint_beyond_the_range() {
+        let (mut g, lf, mount, pool) = setup();
+        let lf = lf.with_endpoint_offset_m(0.05);
+        mapped(&mut g, &pool);
+        let pose = Pose2::new(0.05, 0.05, 0.0);
+        let l = lf.log_likelihood(&g, &pose, &mount, SonarReading::Echo { range_m: 0.95 });
+        assert!((l - (3.191538f64 + 0.05).ln()).abs() < 1e-5, "{l}");
+        let l = lf.log_likelihood(&g, &pose, &mount, SonarReading::Echo { range_m: 1.0 });
+        assert!((l - (3.191538f64 * (-0.5f64).exp() + 0.05).ln()).abs() < 1e-5, "{l}");
     }
 
     /// Endpoint 0.2 m short of the wall, in a free cell (8, 0): d = 0.2,

@@ -158,10 +158,10 @@ impl FilterConfig {
         check(s.free_log_odds < 0.0, "inverse_sonar.free_log_odds", s.free_log_odds, "must be negative")?;
         check(pos(s.obstacle_depth_m), "inverse_sonar.obstacle_depth_m", s.obstacle_depth_m, "must be positive")?;
         check(
-            (0.0..=0.5 * s.obstacle_depth_m).contains(&s.obstacle_offset_m),
-            "inverse_sonar.obstacle_offset_m",
-            s.obstacle_offset_m,
-            "must be in [0, obstacle_depth_m / 2] (the band holds the measured range)",
+            (0.0..=s.obstacle_depth_m).contains(&s.arc_before_range_m),
+            "inverse_sonar.arc_before_range_m",
+            s.arc_before_range_m,
+            "must be in [0, obstacle_depth_m] (the band holds the measured range)",
         )?;
         for (n, v) in [
             ("inverse_sonar.free_cone_fraction", s.free_cone_fraction),
@@ -303,11 +303,10 @@ impl ParticleFilter {
         let n = config.particles;
         let max_range_m = geometry.sonars.iter().map(|s| s.max_range_m).fold(0.0, f64::max).max(1e-3);
         let sensor_model = match config.model {
-            SensorModelKind::LikelihoodField => SensorModel::LikelihoodField(LikelihoodField::new(
-                &config.likelihood_field,
-                config.grid.resolution_m,
-                max_range_m,
-            )),
+            SensorModelKind::LikelihoodField => SensorModel::LikelihoodField(
+                LikelihoodField::new(&config.likelihood_field, config.grid.resolution_m, max_range_m)
+                    .with_endpoint_offset_m(config.inverse_sonar.band_centre_beyond_range_m()),
+            ),
             SensorModelKind::Beam => SensorModel::Beam(BeamModel::new(&config.beam)),
         };
         let particle = Particle { pose: start, log_weight: -(n as f64).ln(), map: OccupancyGrid::new(&config.grid) };
