@@ -38,7 +38,8 @@ impl ReplayPlan {
         for w in &replay.warnings {
             eprintln!("warning: {w}");
         }
-        let recorded = RunConfig::parse(&replay.metadata.config_toml).context("the recording's configuration")?;
+        let recorded =
+            RunConfig::parse_recorded(&replay.metadata.config_toml).context("the recording's configuration")?;
         let texts = if filters.is_empty() { recorded.filters.clone() } else { filters.to_vec() };
         let specs: Vec<FilterSpec> =
             texts.iter().map(|s| parse_filter_spec(s, &recorded.filter)).collect::<Result<_>>()?;

@@ -42,6 +42,22 @@ impl RunConfig {
         Ok(config)
     }
 
+    /// Parses a recording's configuration. A recording holds its run's effective config in full,
+    /// so a key missing from one of its tables is a key added after it was made: it gets the value
+    /// that behaves as the recording's version did, and the recorded filters replay as they ran.
+    /// - `filter.inverse_sonar.arc_before_range_m` (2026-12-21): `obstacle_depth_m / 2`, the occupied
+    ///   band centred on the echo.
+    pub fn parse_recorded(text: &str) -> Result<Self> {
+        let mut config = Self::parse(text)?;
+        let table: toml::Table = toml::from_str(text)?;
+        let sonar = table.get("filter").and_then(|f| f.get("inverse_sonar")).and_then(|s| s.as_table());
+        if sonar.is_some_and(|s| !s.contains_key("arc_before_range_m")) {
+            let s = &mut config.filter.inverse_sonar;
+            s.arc_before_range_m = 0.5 * s.obstacle_depth_m;
+        }
+        Ok(config)
+    }
+
     fn parse_toml(text: &str) -> Result<Self> {
         toml::from_str(text).map_err(|e| {
             let at = e.span().map(|s| {
@@ -79,6 +95,21 @@ mod tests {
             assert!(format!("{e:#}").contains(&format!("explore.{key}")), "{bad}: {e:#}");
         }
         assert_eq!(RunConfig::parse("[explore]\nclearance_m = 0.0\n").unwrap().explore.clearance_m, 0.0);
+    }
+
+    #[test]
+    fn recordings_made_before_a_key_existed_keep_their_behaviour() {
+        let written = RunConfig::default().to_toml();
+        assert!(written.contains("arc_before_range_m = 0.0"), "{written}");
+        // Recorded today: as written.
+        assert_eq!(RunConfig::parse_recorded(&written).unwrap(), RunConfig::default());
+        // Recorded before 2026-12-21, without the key: the band centred on the echo.
+        let old: String =
+            written.lines().filter(|l| !l.starts_with("arc_before_range_m")).map(|l| l.to_owned() + "\n").collect();
+        let replayed = RunConfig::parse_recorded(&old).unwrap();
+        assert_eq!(replayed.filter.inverse_sonar.arc_before_range_m, 0.04);
+        // A hand-written config without the table keeps today's default.
+        assert_eq!(RunConfig::parse_recorded("[crawler]\n").unwrap().filter.inverse_sonar.arc_before_range_m, 0.0);
     }
 
     #[test]
