@@ -38,11 +38,19 @@ impl ReplayPlan {
         for w in &replay.warnings {
             eprintln!("warning: {w}");
         }
-        let recorded =
+        let (recorded, defaults) =
             RunConfig::parse_recorded(&replay.metadata.config_toml).context("the recording's configuration")?;
         let texts = if filters.is_empty() { recorded.filters.clone() } else { filters.to_vec() };
-        let specs: Vec<FilterSpec> =
-            texts.iter().map(|s| parse_filter_spec(s, &recorded.filter)).collect::<Result<_>>()?;
+        // Keys the recording predates take its version's values in every filter, after the spec.
+        let specs: Vec<FilterSpec> = texts
+            .iter()
+            .map(|s| {
+                let mut spec = parse_filter_spec(s, &recorded.filter)?;
+                defaults.apply(&mut spec.config, s);
+                spec.config.validate().with_context(|| format!("filter spec `{s}`"))?;
+                Ok(spec)
+            })
+            .collect::<Result<_>>()?;
         let seed = seed.unwrap_or(replay.metadata.seed);
         // A simulated run names its world: show it and score the maps against it when it is at hand.
         let world_name = replay.metadata.source.strip_prefix("sim:").unwrap_or(&replay.metadata.source).to_string();

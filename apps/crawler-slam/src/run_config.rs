@@ -22,6 +22,26 @@ pub struct RunConfig {
     pub filters: Vec<String>,
 }
 
+/// What a recording's configuration predates ([`RunConfig::parse_recorded`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RecordedDefaults {
+    /// Made before `filter.inverse_sonar.arc_before_range_m` (2026-12-21): the occupied band was
+    /// centred on the echo, `arc_before_range_m = obstacle_depth_m / 2`.
+    pub centred_band: bool,
+}
+
+impl RecordedDefaults {
+    /// Gives `filter`, built from `spec` (a filter spec, applied to the recording's base config),
+    /// the values of the recording's version for the keys it predates, unless the spec sets them.
+    /// Applied after the spec, so that a spec's own `obstacle_depth_m` is the one halved.
+    pub fn apply(&self, filter: &mut FilterConfig, spec: &str) {
+        if self.centred_band && !spec.contains("arc_before_range_m") {
+            let s = &mut filter.inverse_sonar;
+            s.arc_before_range_m = 0.5 * s.obstacle_depth_m;
+        }
+    }
+}
+
 impl RunConfig {
     /// The `[explore]` settings for a crawler of `geometry`: its radius replaces
     /// `robot_radius_m` (the footprint the explorer inflates by is the one that collides).
@@ -43,19 +63,15 @@ impl RunConfig {
     }
 
     /// Parses a recording's configuration. A recording holds its run's effective config in full,
-    /// so a key missing from one of its tables is a key added after it was made: it gets the value
-    /// that behaves as the recording's version did, and the recorded filters replay as they ran.
-    /// - `filter.inverse_sonar.arc_before_range_m` (2026-12-21): `obstacle_depth_m / 2`, the occupied
-    ///   band centred on the echo.
-    pub fn parse_recorded(text: &str) -> Result<Self> {
-        let mut config = Self::parse(text)?;
+    /// so a key missing from one of its tables is a key added after it was made; the returned
+    /// [`RecordedDefaults`] give each filter built from it the value that behaves as the
+    /// recording's version did, so that the recorded filters replay as they ran.
+    pub fn parse_recorded(text: &str) -> Result<(Self, RecordedDefaults)> {
+        let config = Self::parse(text)?;
         let table: toml::Table = toml::from_str(text)?;
         let sonar = table.get("filter").and_then(|f| f.get("inverse_sonar")).and_then(|s| s.as_table());
-        if sonar.is_some_and(|s| !s.contains_key("arc_before_range_m")) {
-            let s = &mut config.filter.inverse_sonar;
-            s.arc_before_range_m = 0.5 * s.obstacle_depth_m;
-        }
-        Ok(config)
+        let centred_band = sonar.is_some_and(|s| !s.contains_key("arc_before_range_m"));
+        Ok((config, RecordedDefaults { centred_band }))
     }
 
     fn parse_toml(text: &str) -> Result<Self> {
@@ -101,15 +117,24 @@ mod tests {
     fn recordings_made_before_a_key_existed_keep_their_behaviour() {
         let written = RunConfig::default().to_toml();
         assert!(written.contains("arc_before_range_m = 0.0"), "{written}");
+        let replayed = |text: &str, spec: &str, depth: f64| {
+            let (config, defaults) = RunConfig::parse_recorded(text).unwrap();
+            let mut filter = config.filter;
+            filter.inverse_sonar.obstacle_depth_m = depth; // as the spec would set it
+            defaults.apply(&mut filter, spec);
+            filter.inverse_sonar.arc_before_range_m
+        };
         // Recorded today: as written.
-        assert_eq!(RunConfig::parse_recorded(&written).unwrap(), RunConfig::default());
-        // Recorded before 2026-12-21, without the key: the band centred on the echo.
+        assert_eq!(replayed(&written, "likelihood-field:100", 0.08), 0.0);
+        // Recorded before 2026-12-21, without the key: the band centred on the echo, halving the
+        // depth the spec set; a spec that names the key keeps its value.
         let old: String =
             written.lines().filter(|l| !l.starts_with("arc_before_range_m")).map(|l| l.to_owned() + "\n").collect();
-        let replayed = RunConfig::parse_recorded(&old).unwrap();
-        assert_eq!(replayed.filter.inverse_sonar.arc_before_range_m, 0.04);
+        assert_eq!(replayed(&old, "likelihood-field:100", 0.08), 0.04);
+        assert_eq!(replayed(&old, "likelihood-field:100,inverse_sonar.obstacle_depth_m=0.05", 0.05), 0.025);
+        assert_eq!(replayed(&old, "beam:100,inverse_sonar.arc_before_range_m=0", 0.08), 0.0);
         // A hand-written config without the table keeps today's default.
-        assert_eq!(RunConfig::parse_recorded("[crawler]\n").unwrap().filter.inverse_sonar.arc_before_range_m, 0.0);
+        assert_eq!(replayed("[crawler]\n", "likelihood-field:100", 0.08), 0.0);
     }
 
     #[test]

@@ -363,8 +363,9 @@ fn exploring_the_loop_mostly_stops_by_itself_and_without_collisions() {
 /// `explored`, at least 90 % of the reachable free space mapped and no collision, and the filter's
 /// running ATE stays below dead reckoning's at every step from the 100th on. Measured: explored
 /// 0.950 after 3384 steps, LF ATE 0.165 m against 7.59 m (0.898 with the occupied band centred on
-/// the echo, before 2026-12-21). Of 36 seeds, 8 meet every term and 16 all but the running ATE
-/// in the first few hundred steps (`docs/experiments.md`).
+/// the echo, before 2026-12-21). Of 36 seeds, 16 meet the stop, coverage and collision terms and
+/// 8 of them the running ATE too; the other 8 are above dead reckoning's until step 109 to 321
+/// (`docs/experiments.md`).
 #[test]
 fn issue_5_check_1_loop_is_explored_to_90_percent() {
     let (r, running) = explore_loop_seed_1();

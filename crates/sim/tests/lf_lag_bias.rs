@@ -65,7 +65,15 @@ fn mean_offsets(arc_points: usize, source: MapSource) -> Vec<(f64, f64)> {
     let mut mapper = ParticleFilter::new(mapper_config, geometry.clone(), start, 1).unwrap();
     mapper.integrate_first_scan(&[], &crawler.read_sonars());
     let lf = LikelihoodFieldConfig { arc_points, ..LikelihoodFieldConfig::default() };
-    let model = SensorModel::LikelihoodField(LikelihoodField::new(&lf, 0.05, 4.0));
+    // On the sonars' map, endpoints at the band's centre, as the filter takes them (measurements in
+    // the docs dated before 2026-12-21 had the band centred on the echo and the endpoint at the
+    // range); on the world's raster, whose walls begin at the surface, at the range.
+    let endpoint_offset_m = match source {
+        MapSource::Sonar => FilterConfig::default().inverse_sonar.band_centre_beyond_range_m(),
+        MapSource::World => 0.0,
+    };
+    let model =
+        SensorModel::LikelihoodField(LikelihoodField::new(&lf, 0.05, 4.0).with_endpoint_offset_m(endpoint_offset_m));
     let n = geometry.sonars.len();
     let mut sums = vec![(0.0, 0.0, 0usize); n + 1];
     for (k, cmd) in trajectory.cycle(600).enumerate() {

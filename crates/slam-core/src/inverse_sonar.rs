@@ -347,7 +347,7 @@ struct ConeCellTest {
     resolution_m: f64,
     /// `reach^2`.
     reach_sq: f64,
-    /// `(z - depth/2)^2` where the arc starts; infinite without an echo (no arc), negative when the
+    /// `(z - before)^2` where the arc starts; infinite without an echo (no arc), negative when the
     /// arc reaches back to the sensor.
     arc_start_sq: f64,
     occupied: i16,
@@ -888,10 +888,15 @@ mod tests {
             half_cells in 0i32..60, no_echo in proptest::bool::ANY,
             fraction in proptest::sample::select(vec![0.0, 0.5, 1.0]),
             resolution in proptest::sample::select(vec![0.025, 0.05, 0.1]),
+            centred in proptest::bool::ANY,
         ) {
             let half = 0.5 * f64::to_radians(opening_deg);
             let yaw = quarter as f64 * std::f64::consts::FRAC_PI_4 + edge_along_row * half;
-            let config = InverseSonarConfig { free_cone_fraction: fraction, ..InverseSonarConfig::default() };
+            // The default band `[z, z + depth]`, or the centred one that replays of older
+            // recordings use.
+            let arc_before_range_m = if centred { 0.04 } else { 0.0 };
+            let config =
+                InverseSonarConfig { free_cone_fraction: fraction, arc_before_range_m, ..InverseSonarConfig::default() };
             let mount = SonarMount { opening_rad: opening_deg.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
             let range = half_cells as f64 * 0.5 * resolution;
             let reading = if no_echo { SonarReading::NoEcho } else { SonarReading::Echo { range_m: range } };

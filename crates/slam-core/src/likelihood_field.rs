@@ -121,6 +121,11 @@ impl LikelihoodField {
         self
     }
 
+    /// How far beyond the measured range the endpoints are taken, metres.
+    pub fn endpoint_offset_m(&self) -> f64 {
+        self.endpoint_offset_m
+    }
+
     /// `z_hit N(d; 0, sigma) + z_rand / z_max` for an endpoint `d` metres from the nearest obstacle.
     pub fn likelihood_at_distance(&self, d_m: f64, max_range_m: f64) -> f64 {
         let s = self.sigma_hit_m;

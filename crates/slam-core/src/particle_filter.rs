@@ -569,10 +569,30 @@ mod tests {
         assert_eq!(invalid(|c| c.inverse_sonar.known_free_log_odds = 0.0), "inverse_sonar.known_free_log_odds");
         assert_eq!(invalid(|c| c.inverse_sonar.known_occupied_log_odds = 3.5), "inverse_sonar.known_occupied_log_odds");
         assert_eq!(invalid(|c| c.inverse_sonar.known_free_arc_factor = 1.5), "inverse_sonar.known_free_arc_factor");
+        assert_eq!(invalid(|c| c.inverse_sonar.arc_before_range_m = -0.01), "inverse_sonar.arc_before_range_m");
+        assert_eq!(invalid(|c| c.inverse_sonar.arc_before_range_m = 0.09), "inverse_sonar.arc_before_range_m");
         assert_eq!(
             invalid(|c| c.inverse_sonar.known_occupied_free_factor = -0.1),
             "inverse_sonar.known_occupied_free_factor"
         );
+    }
+
+    /// The likelihood field takes its endpoints at the centre of the band the inverse sonar model
+    /// maps: 0.04 m beyond the range by default (band `[z, z + 0.08]`), 0 for the centred band.
+    #[test]
+    fn the_likelihood_field_scores_at_the_band_centre() {
+        let offset = |before: f64| {
+            let mut config = FilterConfig { particles: 1, ..FilterConfig::default() };
+            config.inverse_sonar.arc_before_range_m = before;
+            let filter = ParticleFilter::new(config, CrawlerGeometry::default(), Pose2::default(), 1).unwrap();
+            match &filter.sensor_model {
+                SensorModel::LikelihoodField(lf) => lf.endpoint_offset_m(),
+                SensorModel::Beam(_) => panic!("the default model is the likelihood field"),
+            }
+        };
+        assert_eq!(offset(0.0), 0.04);
+        assert_eq!(offset(0.04), 0.0);
+        assert!((offset(0.06) + 0.02).abs() < 1e-15);
     }
 
     /// Resampling gives each new particle its parent's pose and map, cell for cell, whether it
