@@ -20,8 +20,9 @@
 //! with one endpoint on the axis, a sonar that maps a wall a cone-width at a time scores a particle
 //! that lags behind higher than the true pose; on the loop world (perfect map along the true path,
 //! posterior mean over a 9 x 9 x 9 grid of pose offsets, 576 steps) the lag was 6.2 mm per 5 cm step
-//! with 1 endpoint and 0.8 mm with 3 (`cargo test --release -p sim --test lf_lag_bias -- --ignored
-//! --nocapture`). Set it to 1 for the textbook model.
+//! with 1 endpoint and 0.8 mm with 3; with the occupied band behind the echo and the endpoints at
+//! its centre (2026-12-21), 4.9 mm and 0.7 mm (`cargo test --release -p sim --test lf_lag_bias --
+//! --ignored --nocapture`). Set it to 1 for the textbook model.
 
 use crate::cell::Cell;
 use crate::occupancy_grid::{CellState, OccupancyGrid};
