@@ -12,7 +12,7 @@ use crate::pose::Pose2;
 use crate::resampling::{ResamplingConfig, effective_sample_size, resample};
 use crate::rng::{RESAMPLING_STREAM, stream_rng};
 use crate::sensor_model::{SensorModel, SensorModelKind};
-use crate::sensors::{CrawlerGeometry, ImuReading, SonarReading};
+use crate::sensors::{CrawlerGeometry, ImuReading, SonarMount, SonarReading};
 use crate::tile::TilePool;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -214,6 +214,16 @@ pub struct Particle {
     pub map: OccupancyGrid,
 }
 
+impl Particle {
+    /// Integrates one reading per sonar, taken at this particle's pose, into its map.
+    fn integrate(&mut self, model: &InverseSonarModel, mounts: &[SonarMount], sonar: &[SonarReading], pool: &TilePool) {
+        for (mount, &reading) in mounts.iter().zip(sonar) {
+            let world_from_sensor = self.pose.compose(&mount.robot_from_sensor);
+            model.integrate(&mut self.map, &world_from_sensor, mount, reading, pool);
+        }
+    }
+}
+
 /// What one step did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepSummary {
@@ -334,20 +344,25 @@ impl ParticleFilter {
     }
 
     /// One filter step (report 2.5): predict with the motion model (rotation from the IMU when fused),
-    /// weight with the sensor model, resample when N_eff is low, then update every particle's map
-    /// (at every step by default; see [`MapUpdateConfig`]).
+    /// weight with the sensor model, update every particle's map (at every step by default; see
+    /// [`MapUpdateConfig`]), then resample when N_eff is low.
+    ///
+    /// The maps take the reading before resampling, in the same pass over the particles as the
+    /// weighting. That is the textbook order (weight, update, resample) and gives the same maps as
+    /// updating after it: a copy has its parent's pose and map, so updating the parent and then
+    /// copying it equals copying it and then updating every copy. Done in one pass, each
+    /// particle's map is written while the tiles its weighting just read are still in cache, and a
+    /// parent drawn several times is updated once (its copies share the updated tiles instead of
+    /// each copying them on write).
     pub fn step(&mut self, motion: &MotionCommand, imu: &[ImuReading], sonar: &[SonarReading]) -> StepSummary {
         self.step += 1;
         let rotation = self.imu.rotation(imu);
         self.predict(motion, rotation);
-        self.weight(sonar);
+        let map_updated = self.map_update_due(motion);
+        self.weight_and_update(sonar, map_updated);
         let (estimate, n_eff, best) = self.summarize();
         let resampled = self.resample_if_needed(n_eff);
         let best_index = if resampled { self.indices.iter().position(|&i| i == best).unwrap_or(0) } else { best };
-        let map_updated = self.map_update_due(motion);
-        if map_updated {
-            self.update_maps(sonar);
-        }
         let summary = StepSummary { estimate, n_eff, resampled, best_index, map_updated };
         self.last = Some(summary);
         summary
@@ -386,10 +401,16 @@ impl ParticleFilter {
         });
     }
 
-    fn weight(&mut self, sonar: &[SonarReading]) {
+    /// Weights every particle by the readings and, when `update_maps`, then integrates them into
+    /// its map (the map as it was before the readings is what weights them).
+    fn weight_and_update(&mut self, sonar: &[SonarReading], update_maps: bool) {
         let (model, mounts) = (&self.sensor_model, &self.geometry.sonars);
+        let (inverse_sonar, pool) = (&self.inverse_sonar, &self.pool);
         self.particles.par_iter_mut().for_each(|p| {
             p.log_weight += model.scan_log_likelihood(&p.map, &p.pose, mounts, sonar);
+            if update_maps {
+                p.integrate(inverse_sonar, mounts, sonar, pool);
+            }
         });
         // Normalize with log-sum-exp, serially and in index order (deterministic).
         let max = self.particles.iter().map(|p| p.log_weight).fold(f64::NEG_INFINITY, f64::max);
@@ -453,12 +474,7 @@ impl ParticleFilter {
 
     fn update_maps(&mut self, sonar: &[SonarReading]) {
         let (model, mounts, pool) = (&self.inverse_sonar, &self.geometry.sonars, &self.pool);
-        self.particles.par_iter_mut().for_each(|p| {
-            for (mount, &reading) in mounts.iter().zip(sonar) {
-                let world_from_sensor = p.pose.compose(&mount.robot_from_sensor);
-                model.integrate(&mut p.map, &world_from_sensor, mount, reading, pool);
-            }
-        });
+        self.particles.par_iter_mut().for_each(|p| p.integrate(model, mounts, sonar, pool));
     }
 
     /// The particles.
@@ -593,6 +609,68 @@ mod tests {
         assert_eq!(offset(0.0), 0.04);
         assert_eq!(offset(0.04), 0.0);
         assert!((offset(0.06) + 0.02).abs() < 1e-15);
+    }
+
+    /// One step in the order the filter used before 2026-12-21: weight, resample, and only then
+    /// update the maps of the new particles.
+    fn step_updating_after_resampling(
+        f: &mut ParticleFilter,
+        motion: &MotionCommand,
+        sonar: &[SonarReading],
+    ) -> StepSummary {
+        f.step += 1;
+        let rotation = f.imu.rotation(&[]);
+        f.predict(motion, rotation);
+        f.weight_and_update(sonar, false);
+        let (estimate, n_eff, best) = f.summarize();
+        let resampled = f.resample_if_needed(n_eff);
+        let best_index = if resampled { f.indices.iter().position(|&i| i == best).unwrap_or(0) } else { best };
+        let map_updated = f.map_update_due(motion);
+        if map_updated {
+            f.update_maps(sonar);
+        }
+        let summary = StepSummary { estimate, n_eff, resampled, best_index, map_updated };
+        f.last = Some(summary);
+        summary
+    }
+
+    /// Updating the maps before resampling, in the weighting's pass, leaves every pose, weight and
+    /// map as updating the resampled particles after it did, for both sensor models, with
+    /// resampling at nearly every step and parents drawn several times; and each particle is
+    /// weighted by its map as it was before the step's readings (weighting the updated map would
+    /// change the weights and so the draws).
+    #[test]
+    fn updating_before_resampling_gives_the_same_filter() {
+        for model in [SensorModelKind::LikelihoodField, SensorModelKind::Beam] {
+            let mut config = FilterConfig { particles: 24, model, ..FilterConfig::default() };
+            config.resampling.neff_threshold_fraction = 1.0;
+            let mut fused = ParticleFilter::new(config, CrawlerGeometry::default(), Pose2::default(), 11).unwrap();
+            let mut reference = fused.clone();
+            let (mut resamplings, mut repeated_parents) = (0, 0);
+            for k in 0..40 {
+                let motion = MotionCommand::new(0.04, 0.01, if k % 10 < 5 { 0.05 } else { -0.03 });
+                let sonar: Vec<SonarReading> = (0..4)
+                    .map(|i| match (k + i) % 9 {
+                        8 => SonarReading::NoEcho,
+                        m => SonarReading::Echo { range_m: 0.5 + 0.15 * m as f64 + 0.1 * i as f64 },
+                    })
+                    .collect();
+                let a = fused.step(&motion, &[], &sonar);
+                let b = step_updating_after_resampling(&mut reference, &motion, &sonar);
+                assert_eq!(a, b, "{model:?} step {k}");
+                if a.resampled {
+                    resamplings += 1;
+                    let mut drawn = fused.indices.clone();
+                    drawn.sort_unstable();
+                    repeated_parents += usize::from(drawn.windows(2).any(|w| w[0] == w[1]));
+                }
+                for (i, (p, q)) in fused.particles.iter().zip(&reference.particles).enumerate() {
+                    assert_eq!((p.pose, p.log_weight), (q.pose, q.log_weight), "{model:?} step {k} particle {i}");
+                    assert!(same_cells(&p.map, &q.map), "{model:?} step {k}: particle {i}'s map differs");
+                }
+            }
+            assert!(resamplings >= 30 && repeated_parents >= 30, "{model:?}: {resamplings} resamplings");
+        }
     }
 
     /// Resampling gives each new particle its parent's pose and map, cell for cell, whether it
