@@ -136,7 +136,8 @@ impl LikelihoodField {
 
     /// Index into the offset table of the nearest occupied cell around `cell`, if any.
     fn nearest_occupied(&self, grid: &OccupancyGrid, cell: Cell) -> Option<usize> {
-        self.offsets.iter().position(|&(dx, dy)| grid.is_occupied(Cell::new(cell.ix + dx, cell.iy + dy)))
+        let mut cells = grid.occupied_cells();
+        self.offsets.iter().position(|&(dx, dy)| cells.is_occupied(Cell::new(cell.ix + dx, cell.iy + dy)))
     }
 
     /// Distance in metres from the centre of `cell` to the nearest occupied cell centre, capped at

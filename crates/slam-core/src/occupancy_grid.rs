@@ -183,6 +183,38 @@ impl TileWriter<'_> {
     }
 }
 
+/// Answers [`OccupancyGrid::is_occupied`] for cell after cell, looking a tile up only when a cell
+/// lies in another tile than the cell before it. Ray casts and the likelihood field's nearest-wall
+/// search read runs of neighbouring cells, mostly in one tile (a ray crosses a tile boundary about
+/// once per 16 cells), where `is_occupied` finds the tile of every cell: in the beam model's
+/// weighting that lookup was about half the instructions.
+pub struct OccupiedCells<'a> {
+    grid: &'a OccupancyGrid,
+    above_steps: i32,
+    /// The tile of the last cell asked about, and its cells (`None` where never written).
+    tile_xy: Option<(i32, i32)>,
+    cells: Option<&'a [i16; TILE_CELLS]>,
+}
+
+impl OccupiedCells<'_> {
+    /// True when the cell's probability is above the grid's occupied threshold, as
+    /// [`OccupancyGrid::is_occupied`] decides, compared in fixed-point steps.
+    #[inline]
+    pub fn is_occupied(&mut self, cell: Cell) -> bool {
+        let xy = (cell.ix >> TILE_SHIFT, cell.iy >> TILE_SHIFT);
+        if self.tile_xy != Some(xy) {
+            self.tile_xy = Some(xy);
+            let grid = self.grid;
+            self.cells = grid
+                .slot_of(Cell::new(xy.0 << TILE_SHIFT, xy.1 << TILE_SHIFT))
+                .and_then(|(slot, _)| grid.tiles[slot].as_ref())
+                .map(|t| &t.log_odds_steps);
+        }
+        let local = ((cell.iy & (TILE_SIDE - 1)) << TILE_SHIFT) | (cell.ix & (TILE_SIDE - 1));
+        self.cells.is_some_and(|c| i32::from(c[local as usize]) > self.above_steps)
+    }
+}
+
 /// Tiles added on each side when the grid grows, so that growth is rare.
 const GROWTH_MARGIN_TILES: i32 = 4;
 
@@ -234,6 +266,22 @@ impl OccupancyGrid {
             },
             None => 0.0,
         }
+    }
+
+    /// The occupied threshold in fixed-point steps: a cell is occupied ([`is_occupied`]) exactly
+    /// when its steps exceed this. (`steps / 1024 > t` is `steps > 1024 t` without rounding, both
+    /// scalings being by a power of two, and for whole `steps` that is `steps > floor(1024 t)`;
+    /// a NaN threshold occupies nothing.)
+    ///
+    /// [`is_occupied`]: Self::is_occupied
+    fn occupied_above_steps(&self) -> i32 {
+        let scaled = (f64::from(self.occupied_above) * f64::from(crate::tile::LOG_ODDS_STEPS_PER_UNIT)).floor();
+        if scaled.is_nan() { i32::MAX } else { scaled.clamp(-65536.0, 65536.0) as i32 }
+    }
+
+    /// A reader of [`is_occupied`](Self::is_occupied) for runs of nearby cells.
+    pub fn occupied_cells(&self) -> OccupiedCells<'_> {
+        OccupiedCells { grid: self, above_steps: self.occupied_above_steps(), tile_xy: None, cells: None }
     }
 
     /// True when the cell's probability is above the occupied threshold.
@@ -628,6 +676,30 @@ mod tests {
         assert_eq!(g.log_odds(c), -2.0);
         g.set_log_odds(c, 0.3, &pool);
         assert_eq!(g.log_odds(c), 307.0 / 1024.0);
+    }
+
+    proptest::proptest! {
+        /// `OccupiedCells` answers as `is_occupied` for cells asked in any order: within a tile and
+        /// across tiles, in tiles never written, outside the tile rectangle, at negative
+        /// coordinates, with cells one step either side of the threshold and on it.
+        #[test]
+        fn occupied_cells_answer_as_is_occupied(
+            occupied_probability in 0.5f64..0.99,
+            written in proptest::collection::vec((-40i32..40, -40i32..40, -1i32..=1), 0..150),
+            asked in proptest::collection::vec((-60i32..60, -60i32..60), 1..300),
+        ) {
+            let mut g = OccupancyGrid::new(&GridConfig { occupied_probability, ..GridConfig::default() });
+            let pool = TilePool::new(4);
+            let threshold = i32::from(log_odds_to_steps(g.occupied_threshold_log_odds()));
+            for &(ix, iy, near) in &written {
+                g.set_log_odds(Cell::new(ix, iy), steps_to_log_odds((threshold + near) as i16), &pool);
+            }
+            let mut cells = g.occupied_cells();
+            for &(ix, iy) in &asked {
+                let cell = Cell::new(ix, iy);
+                proptest::prop_assert_eq!(cells.is_occupied(cell), g.is_occupied(cell), "{:?}", cell);
+            }
+        }
     }
 
     #[test]

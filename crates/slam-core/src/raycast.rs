@@ -12,6 +12,13 @@ pub trait OccupancyLookup {
     fn cell_geometry(&self) -> &CellGeometry;
     /// True when the cell stops a ray.
     fn blocks_ray(&self, cell: Cell) -> bool;
+    /// The ray cast of [`cast_ray`], by the traversal of this module asking
+    /// [`blocks_ray`](Self::blocks_ray) cell by cell. A lookup may override it with a faster
+    /// way of answering for the cells of one ray, giving the same distance bit for bit.
+    #[inline]
+    fn cast(&self, x_m: f64, y_m: f64, angle_rad: f64, max_range_m: f64) -> f64 {
+        traverse(self.cell_geometry(), x_m, y_m, angle_rad, max_range_m, |cell| self.blocks_ray(cell))
+    }
 }
 
 impl OccupancyLookup for OccupancyGrid {
@@ -23,16 +30,35 @@ impl OccupancyLookup for OccupancyGrid {
     fn blocks_ray(&self, cell: Cell) -> bool {
         self.is_occupied(cell)
     }
+    /// The traversal reading cells through [`OccupancyGrid::occupied_cells`], which looks a tile
+    /// up only when the ray enters it.
+    #[inline]
+    fn cast(&self, x_m: f64, y_m: f64, angle_rad: f64, max_range_m: f64) -> f64 {
+        let mut cells = self.occupied_cells();
+        traverse(self.geometry(), x_m, y_m, angle_rad, max_range_m, |cell| cells.is_occupied(cell))
+    }
 }
 
 /// The distance in metres from (x, y) along `angle_rad` to where the ray enters the first blocking
 /// cell, or `max_range_m` when there is none within range. A start inside a blocking cell gives 0.
 #[inline]
 pub fn cast_ray<G: OccupancyLookup + ?Sized>(grid: &G, x_m: f64, y_m: f64, angle_rad: f64, max_range_m: f64) -> f64 {
-    let geometry = grid.cell_geometry();
+    grid.cast(x_m, y_m, angle_rad, max_range_m)
+}
+
+/// The traversal behind [`cast_ray`], asking `blocks` about each cell the ray enters, in order.
+#[inline]
+pub(crate) fn traverse(
+    geometry: &CellGeometry,
+    x_m: f64,
+    y_m: f64,
+    angle_rad: f64,
+    max_range_m: f64,
+    mut blocks: impl FnMut(Cell) -> bool,
+) -> f64 {
     let res = geometry.resolution_m();
     let mut cell = geometry.cell_of(x_m, y_m);
-    if grid.blocks_ray(cell) {
+    if blocks(cell) {
         return 0.0;
     }
     let (dir_y, dir_x) = angle_rad.sin_cos();
@@ -53,7 +79,7 @@ pub fn cast_ray<G: OccupancyLookup + ?Sized>(grid: &G, x_m: f64, y_m: f64, angle
         if t >= max_range_m {
             return max_range_m;
         }
-        if grid.blocks_ray(cell) {
+        if blocks(cell) {
             return t.max(0.0);
         }
     }
@@ -117,6 +143,34 @@ mod tests {
             let hits_wall_rows = (y0 + expected * a.sin()).abs() < 4.9;
             if hits_wall_rows {
                 prop_assert!((d - expected).abs() < 1e-6, "d {} expected {}", d, expected);
+            }
+        }
+
+        /// The tiled grid's own traversal, which holds on to the tile it is in and compares
+        /// fixed-point steps, gives the distance of the cell-by-cell traversal through
+        /// `blocks_ray`, bit for bit: cells right at the occupied threshold, tiles never written,
+        /// starts outside the grid's tiles and inside blocked cells, rays that end short of a hit.
+        #[test]
+        fn the_tiled_cast_equals_the_cell_by_cell_one(
+            occupied_probability in 0.55f64..0.95,
+            resolution in proptest::sample::select(vec![0.05, 0.1]),
+            cells in proptest::collection::vec((-40i32..40, -40i32..40, -1i32..=1, proptest::bool::ANY), 0..200),
+            rays in proptest::collection::vec((-3.0f64..3.0, -3.0f64..3.0, -4.0f64..4.0, 0.0f64..6.0), 1..20),
+        ) {
+            use crate::occupancy_grid::GridConfig;
+            use crate::tile::{TilePool, log_odds_to_steps, steps_to_log_odds};
+            let config = GridConfig { resolution_m: resolution, occupied_probability, ..GridConfig::default() };
+            let mut grid = OccupancyGrid::new(&config);
+            let pool = TilePool::new(4);
+            let above = i32::from(log_odds_to_steps(grid.occupied_threshold_log_odds()));
+            for &(ix, iy, near, at_threshold) in &cells {
+                // At the threshold and one step either side of it, or a firm free or wall cell.
+                let steps = if at_threshold { above + near } else if near > 0 { 3000 } else { -1500 };
+                grid.set_log_odds(Cell::new(ix, iy), steps_to_log_odds(steps as i16), &pool);
+            }
+            for &(x, y, a, max_range) in &rays {
+                let by_cell = traverse(grid.geometry(), x, y, a, max_range, |c| grid.blocks_ray(c));
+                prop_assert_eq!(cast_ray(&grid, x, y, a, max_range).to_bits(), by_cell.to_bits());
             }
         }
 
