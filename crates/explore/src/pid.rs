@@ -18,11 +18,7 @@
 //! otherwise (turn on the spot first), where `d` is the distance to the goal: moving forward by at
 //! most `d cos(error)` never passes the goal, so the distance to the goal never grows. With
 //! `omnidirectional = true` the robot instead steps straight at the goal in the body frame
-//! (`dx, dy`) by `min(step_m, d)` while the PID turns it. With `step_at_goal = true` it walks as the
-//! forward walk does (only within `max_walk_heading_error_rad`, turning on the spot beyond it) but
-//! steps straight at the goal, `min(step_m, d) (cos(error), sin(error))`: a forward step taken with
-//! the heading 30 degrees off moves the body sideways off its path by half the step, and so does
-//! the next one until the heading has turned. Within `tolerance_m` of the goal the
+//! (`dx, dy`) by `min(step_m, d)` while the PID turns it. Within `tolerance_m` of the goal the
 //! controller reports [`Steer::Arrived`].
 //!
 //! **Heading sweep** (`sweep_amplitude_rad = A > 0`, omnidirectional only). Four 15-degree sonar
@@ -71,9 +67,6 @@ pub struct PidConfig {
     /// Step sideways as well as forward (the crawler is omnidirectional); default false: walk
     /// forward and turn, as the seed's trajectories do.
     pub omnidirectional: bool,
-    /// In the forward walk, step straight at the goal instead of straight ahead (module docs;
-    /// default false). Ignored with `omnidirectional`, which always steps at the goal.
-    pub step_at_goal: bool,
     /// Amplitude of the heading sweep around the direction to the goal, radians (module docs);
     /// needs `omnidirectional`. Default 0: no sweep.
     pub sweep_amplitude_rad: f64,
@@ -93,7 +86,6 @@ impl Default for PidConfig {
             max_walk_heading_error_rad: 45f64.to_radians(),
             tolerance_m: 0.05,
             omnidirectional: false,
-            step_at_goal: false,
             sweep_amplitude_rad: 0.0,
             sweep_rate_rad: 10f64.to_radians(),
         }
@@ -218,7 +210,7 @@ impl HeadingPid {
         let (dx, dy) = if c.omnidirectional {
             (length * bearing.cos(), length * bearing.sin())
         } else if bearing.abs() <= c.max_walk_heading_error_rad {
-            if c.step_at_goal { (length * bearing.cos(), length * bearing.sin()) } else { (length * bearing.cos(), 0.0) }
+            (length * bearing.cos(), 0.0)
         } else {
             (0.0, 0.0)
         };

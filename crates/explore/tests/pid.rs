@@ -81,8 +81,8 @@ fn drive(config: &PidConfig, mut pose: Pose2, goal: (f64, f64)) -> usize {
 
 #[test]
 fn converges_within_tolerance_without_overshoot() {
-    for (omnidirectional, step_at_goal) in [(false, false), (true, false), (false, true)] {
-        let config = PidConfig { omnidirectional, step_at_goal, ..PidConfig::default() };
+    for omnidirectional in [false, true] {
+        let config = PidConfig { omnidirectional, ..PidConfig::default() };
         for (i, yaw_deg) in [0.0, 90.0, 180.0, -135.0, 45.0].iter().enumerate() {
             for goal in [(1.0, 0.0), (-0.7, 0.4), (0.03, -1.2), (0.2, 0.21)] {
                 let start = Pose2::new(0.1 * i as f64, 0.0, yaw_deg * PI / 180.0);
@@ -95,23 +95,6 @@ fn converges_within_tolerance_without_overshoot() {
             }
         }
     }
-}
-
-/// `step_at_goal`: within the walking limit the step points at the goal with the full length;
-/// beyond it the robot only turns, as in the forward walk. Goal (1, 0.5) from the origin facing
-/// +x: bearing atan(0.5) = 26.57 degrees, step (0.05 cos, 0.05 sin) = (0.04472, 0.02236); the
-/// forward walk steps (0.04472, 0). Facing -x the bearing is 153 degrees: no translation.
-#[test]
-fn step_at_goal_walks_along_the_path_while_turning() {
-    let at_goal = PidConfig { step_at_goal: true, ..PidConfig::default() };
-    let cmd = command(HeadingPid::new(at_goal.clone()).step(&Pose2::default(), (1.0, 0.5)));
-    assert!((cmd.dx_m - 0.05 * 2f64 / 5f64.sqrt()).abs() < 1e-12 && (cmd.dy_m - 0.05 / 5f64.sqrt()).abs() < 1e-12);
-    let forward = command(HeadingPid::new(PidConfig::default()).step(&Pose2::default(), (1.0, 0.5)));
-    assert_eq!((forward.dx_m, forward.dy_m), (cmd.dx_m, 0.0));
-    assert_eq!(forward.dyaw_rad, cmd.dyaw_rad, "the same turn");
-    let behind = command(HeadingPid::new(at_goal.clone()).step(&Pose2::new(0.0, 0.0, PI), (1.0, 0.5)));
-    assert_eq!((behind.dx_m, behind.dy_m), (0.0, 0.0));
-    assert!(drive(&at_goal, Pose2::new(0.0, 0.0, 1.0), (-0.7, 0.4)) > 0);
 }
 
 #[test]
