@@ -211,7 +211,8 @@ impl OccupiedCells<'_> {
                 .map(|t| &t.log_odds_steps);
         }
         let local = ((cell.iy & (TILE_SIDE - 1)) << TILE_SHIFT) | (cell.ix & (TILE_SIDE - 1));
-        self.cells.is_some_and(|c| i32::from(c[local as usize]) > self.above_steps)
+        // A tile never written holds unknown cells (0 steps), as `is_occupied` reads them.
+        i32::from(self.cells.map_or(0, |c| c[local as usize])) > self.above_steps
     }
 }
 
@@ -269,7 +270,8 @@ impl OccupancyGrid {
     }
 
     /// The occupied threshold in fixed-point steps: a cell is occupied ([`is_occupied`]) exactly
-    /// when its steps exceed this. (`steps / 1024 > t` is `steps > 1024 t` without rounding, both
+    /// when its steps exceed this (cells of tiles never written, or outside the tile rectangle,
+    /// count as 0 steps). (`steps / 1024 > t` is `steps > 1024 t` without rounding, both
     /// scalings being by a power of two, and for whole `steps` that is `steps > floor(1024 t)`;
     /// a NaN threshold occupies nothing.)
     ///
@@ -681,12 +683,14 @@ mod tests {
     proptest::proptest! {
         /// `OccupiedCells` answers as `is_occupied` for cells asked in any order: within a tile and
         /// across tiles, in tiles never written, outside the tile rectangle, at negative
-        /// coordinates, with cells one step either side of the threshold and on it.
+        /// coordinates, with cells one step either side of the threshold and on it, and for
+        /// thresholds below 0 (where unknown cells count as occupied) as well as above. Asked
+        /// cells come in runs along x, so that most find the tile of the cell before them.
         #[test]
         fn occupied_cells_answer_as_is_occupied(
-            occupied_probability in 0.5f64..0.99,
+            occupied_probability in 0.1f64..0.97,
             written in proptest::collection::vec((-40i32..40, -40i32..40, -1i32..=1), 0..150),
-            asked in proptest::collection::vec((-60i32..60, -60i32..60), 1..300),
+            asked in proptest::collection::vec((-60i32..60, -60i32..60, 1i32..20), 1..40),
         ) {
             let mut g = OccupancyGrid::new(&GridConfig { occupied_probability, ..GridConfig::default() });
             let pool = TilePool::new(4);
@@ -695,9 +699,10 @@ mod tests {
                 g.set_log_odds(Cell::new(ix, iy), steps_to_log_odds((threshold + near) as i16), &pool);
             }
             let mut cells = g.occupied_cells();
-            for &(ix, iy) in &asked {
-                let cell = Cell::new(ix, iy);
-                proptest::prop_assert_eq!(cells.is_occupied(cell), g.is_occupied(cell), "{:?}", cell);
+            for &(ix, iy, run) in &asked {
+                for cell in (ix..ix + run).map(|x| Cell::new(x, iy)) {
+                    proptest::prop_assert_eq!(cells.is_occupied(cell), g.is_occupied(cell), "{:?}", cell);
+                }
             }
         }
     }

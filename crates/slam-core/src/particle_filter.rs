@@ -350,10 +350,9 @@ impl ParticleFilter {
     /// The maps take the reading before resampling, in the same pass over the particles as the
     /// weighting. That is the textbook order (weight, update, resample) and gives the same maps as
     /// updating after it: a copy has its parent's pose and map, so updating the parent and then
-    /// copying it equals copying it and then updating every copy. Done in one pass, each
-    /// particle's map is written while the tiles its weighting just read are still in cache, and a
-    /// parent drawn several times is updated once (its copies share the updated tiles instead of
-    /// each copying them on write).
+    /// copying it equals copying it and then updating every copy. The work is the same (one
+    /// update per particle either way); done in one pass, each particle's map is written while
+    /// the tiles its weighting just read are still in cache.
     pub fn step(&mut self, motion: &MotionCommand, imu: &[ImuReading], sonar: &[SonarReading]) -> StepSummary {
         self.step += 1;
         let rotation = self.imu.rotation(imu);
@@ -635,17 +634,28 @@ mod tests {
     }
 
     /// Updating the maps before resampling, in the weighting's pass, leaves every pose, weight and
-    /// map as updating the resampled particles after it did, for both sensor models, with
-    /// resampling at nearly every step and parents drawn several times; and each particle is
-    /// weighted by its map as it was before the step's readings (weighting the updated map would
-    /// change the weights and so the draws).
+    /// map as updating the resampled particles after it did, for both sensor models and both
+    /// resampling schemes, with map updates at every step or gated by travel (0.1 m: every third
+    /// step or so), resampling at nearly every step and parents drawn several times; and each
+    /// particle is weighted by its map as it was before the step's readings (weighting the
+    /// updated map would change the weights and so the draws).
     #[test]
     fn updating_before_resampling_gives_the_same_filter() {
-        for model in [SensorModelKind::LikelihoodField, SensorModelKind::Beam] {
+        let variants = [
+            (SensorModelKind::LikelihoodField, ResamplingScheme::LowVariance, 0.0),
+            (SensorModelKind::Beam, ResamplingScheme::LowVariance, 0.0),
+            (SensorModelKind::LikelihoodField, ResamplingScheme::Multinomial, 0.1),
+            (SensorModelKind::Beam, ResamplingScheme::Multinomial, 0.1),
+        ];
+        for (model, scheme, min_travel_m) in variants {
             let mut config = FilterConfig { particles: 24, model, ..FilterConfig::default() };
             config.resampling.neff_threshold_fraction = 1.0;
+            config.resampling.scheme = scheme;
+            config.map_update.min_travel_m = min_travel_m;
             let mut fused = ParticleFilter::new(config, CrawlerGeometry::default(), Pose2::default(), 11).unwrap();
+            fused.integrate_first_scan(&[], &[SonarReading::Echo { range_m: 0.9 }; 4]);
             let mut reference = fused.clone();
+            let mut skipped_updates = 0;
             let (mut resamplings, mut repeated_parents) = (0, 0);
             for k in 0..40 {
                 let motion = MotionCommand::new(0.04, 0.01, if k % 10 < 5 { 0.05 } else { -0.03 });
@@ -658,6 +668,7 @@ mod tests {
                 let a = fused.step(&motion, &[], &sonar);
                 let b = step_updating_after_resampling(&mut reference, &motion, &sonar);
                 assert_eq!(a, b, "{model:?} step {k}");
+                skipped_updates += usize::from(!a.map_updated);
                 if a.resampled {
                     resamplings += 1;
                     let mut drawn = fused.indices.clone();
@@ -670,6 +681,7 @@ mod tests {
                 }
             }
             assert!(resamplings >= 30 && repeated_parents >= 30, "{model:?}: {resamplings} resamplings");
+            assert_eq!(skipped_updates > 20, min_travel_m > 0.0, "{model:?}: {skipped_updates} steps without update");
         }
     }
 

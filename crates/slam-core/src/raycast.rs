@@ -152,7 +152,7 @@ mod tests {
         /// starts outside the grid's tiles and inside blocked cells, rays that end short of a hit.
         #[test]
         fn the_tiled_cast_equals_the_cell_by_cell_one(
-            occupied_probability in 0.55f64..0.95,
+            occupied_probability in 0.1f64..0.95,
             resolution in proptest::sample::select(vec![0.05, 0.1]),
             cells in proptest::collection::vec((-40i32..40, -40i32..40, -1i32..=1, proptest::bool::ANY), 0..200),
             rays in proptest::collection::vec((-3.0f64..3.0, -3.0f64..3.0, -4.0f64..4.0, 0.0f64..6.0), 1..20),
