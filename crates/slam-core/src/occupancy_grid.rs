@@ -191,10 +191,15 @@ impl TileWriter<'_> {
 pub struct OccupiedCells<'a> {
     grid: &'a OccupancyGrid,
     above_steps: i32,
-    /// The tile of the last cell asked about, and its cells (`None` where never written).
+    /// The tile of the last cell asked about, and its cells ([`UNKNOWN_CELLS`] where never
+    /// written or outside the tile rectangle).
     tile_xy: Option<(i32, i32)>,
-    cells: Option<&'a [i16; TILE_CELLS]>,
+    cells: &'a [i16; TILE_CELLS],
 }
+
+/// The cells of a tile never written: unknown, 0 steps, as [`OccupancyGrid::log_odds`] reads them.
+/// A tile to point at keeps the cursor's read free of a branch for the missing tile.
+static UNKNOWN_CELLS: [i16; TILE_CELLS] = [0; TILE_CELLS];
 
 impl OccupiedCells<'_> {
     /// True when the cell's probability is above the grid's occupied threshold, as
@@ -208,11 +213,10 @@ impl OccupiedCells<'_> {
             self.cells = grid
                 .slot_of(Cell::new(xy.0 << TILE_SHIFT, xy.1 << TILE_SHIFT))
                 .and_then(|(slot, _)| grid.tiles[slot].as_ref())
-                .map(|t| &t.log_odds_steps);
+                .map_or(&UNKNOWN_CELLS, |t| &t.log_odds_steps);
         }
         let local = ((cell.iy & (TILE_SIDE - 1)) << TILE_SHIFT) | (cell.ix & (TILE_SIDE - 1));
-        // A tile never written holds unknown cells (0 steps), as `is_occupied` reads them.
-        i32::from(self.cells.map_or(0, |c| c[local as usize])) > self.above_steps
+        i32::from(self.cells[local as usize]) > self.above_steps
     }
 }
 
@@ -283,7 +287,7 @@ impl OccupancyGrid {
 
     /// A reader of [`is_occupied`](Self::is_occupied) for runs of nearby cells.
     pub fn occupied_cells(&self) -> OccupiedCells<'_> {
-        OccupiedCells { grid: self, above_steps: self.occupied_above_steps(), tile_xy: None, cells: None }
+        OccupiedCells { grid: self, above_steps: self.occupied_above_steps(), tile_xy: None, cells: &UNKNOWN_CELLS }
     }
 
     /// True when the cell's probability is above the occupied threshold.
