@@ -70,6 +70,8 @@ pub enum CellState {
 pub struct OccupancyGrid {
     geometry: CellGeometry,
     occupied_above: f32,
+    /// `occupied_above` in fixed-point steps ([`occupied_above_steps`]), for [`OccupiedCells`].
+    occupied_above_steps: i32,
     free_below: f32,
     /// The clamp range in fixed-point steps.
     min_steps: i16,
@@ -220,6 +222,17 @@ impl OccupiedCells<'_> {
     }
 }
 
+/// The occupied threshold `occupied_above` (log-odds) in fixed-point steps: a cell is occupied
+/// ([`OccupancyGrid::is_occupied`]) exactly when its steps exceed this (cells of tiles never
+/// written, or outside the tile rectangle, count as 0 steps). (`steps / 1024 > t` is
+/// `steps > 1024 t` without rounding, both scalings being by a power of two, and for whole `steps`
+/// that is `steps > floor(1024 t)`; a NaN threshold occupies nothing.) Computed once per grid: the
+/// floor is a library call on the x86-64 baseline, and the cursor is made once per ray.
+fn occupied_above_steps(occupied_above: f32) -> i32 {
+    let scaled = (f64::from(occupied_above) * f64::from(crate::tile::LOG_ODDS_STEPS_PER_UNIT)).floor();
+    if scaled.is_nan() { i32::MAX } else { scaled.clamp(-65536.0, 65536.0) as i32 }
+}
+
 /// Tiles added on each side when the grid grows, so that growth is rare.
 const GROWTH_MARGIN_TILES: i32 = 4;
 
@@ -229,6 +242,7 @@ impl OccupancyGrid {
         Self {
             geometry: CellGeometry::new(config.resolution_m),
             occupied_above: log_odds(config.occupied_probability) as f32,
+            occupied_above_steps: occupied_above_steps(log_odds(config.occupied_probability) as f32),
             free_below: log_odds(config.free_probability) as f32,
             min_steps: log_odds_to_steps(config.min_log_odds as f32).min(0),
             max_steps: log_odds_to_steps(config.max_log_odds as f32).max(0),
@@ -273,21 +287,9 @@ impl OccupancyGrid {
         }
     }
 
-    /// The occupied threshold in fixed-point steps: a cell is occupied ([`is_occupied`]) exactly
-    /// when its steps exceed this (cells of tiles never written, or outside the tile rectangle,
-    /// count as 0 steps). (`steps / 1024 > t` is `steps > 1024 t` without rounding, both
-    /// scalings being by a power of two, and for whole `steps` that is `steps > floor(1024 t)`;
-    /// a NaN threshold occupies nothing.)
-    ///
-    /// [`is_occupied`]: Self::is_occupied
-    fn occupied_above_steps(&self) -> i32 {
-        let scaled = (f64::from(self.occupied_above) * f64::from(crate::tile::LOG_ODDS_STEPS_PER_UNIT)).floor();
-        if scaled.is_nan() { i32::MAX } else { scaled.clamp(-65536.0, 65536.0) as i32 }
-    }
-
     /// A reader of [`is_occupied`](Self::is_occupied) for runs of nearby cells.
     pub fn occupied_cells(&self) -> OccupiedCells<'_> {
-        OccupiedCells { grid: self, above_steps: self.occupied_above_steps(), tile_xy: None, cells: &UNKNOWN_CELLS }
+        OccupiedCells { grid: self, above_steps: self.occupied_above_steps, tile_xy: None, cells: &UNKNOWN_CELLS }
     }
 
     /// True when the cell's probability is above the occupied threshold.
@@ -404,6 +406,7 @@ impl OccupancyGrid {
         self.release(pool);
         self.geometry = other.geometry;
         self.occupied_above = other.occupied_above;
+        self.occupied_above_steps = other.occupied_above_steps;
         self.free_below = other.free_below;
         self.min_steps = other.min_steps;
         self.max_steps = other.max_steps;
