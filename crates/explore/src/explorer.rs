@@ -134,6 +134,19 @@ pub struct ExploreConfig {
     /// refusals in a row stop the run. Needs the readings through [`Explorer::sense`] before each
     /// [`Explorer::next_command`].
     pub sonar_stop_m: f64,
+    /// The sonar stop remembers the echoes heard until the robot has walked this far, metres
+    /// (default 0.3; 0: only the latest readings count; [`crate::echo_memory`]): a step that comes
+    /// nearer to a remembered echo and within `sonar_stop_m` of it is refused like one into a
+    /// latest echo. The echoes follow the commands issued, so the caller must execute every
+    /// [`ExploreDecision::Move`] (as the simulator and the robot do).
+    pub echo_memory_m: f64,
+    /// A remembered echo that refused a step stands in the planning snapshot as an occupied cell
+    /// for this many commands (default 300: about a full look around and a dozen searches; 0:
+    /// never). The map may not show it where the estimate puts the robot (that is how the plan came
+    /// to lead into it), and without it the planner sent the robot at the same obstacle after
+    /// every look around until a full turn of refusals stopped the run (16 of 36 loop
+    /// explorations, `docs/experiments.md`, "Remembered echoes").
+    pub refused_echo_steps: u64,
     /// Paths keep this far beyond the inflation from mapped walls where there is room, metres
     /// (default 0.3; 0: shortest paths along the inflation): crossing a cell at the inflation's
     /// edge costs `1 + clearance_weight` times a free cell's, falling linearly to 1 at this distance
@@ -172,6 +185,8 @@ impl Default for ExploreConfig {
             plan_through_unknown: true,
             guard_steps: false,
             sonar_stop_m: 0.05,
+            echo_memory_m: 0.3,
+            refused_echo_steps: 300,
             clearance_m: 0.3,
             clearance_weight: 4,
             pid: PidConfig::default(),
@@ -200,6 +215,7 @@ impl ExploreConfig {
             ("explore.inflation_margin_m", self.inflation_margin_m),
             ("explore.frontier_reach_m", self.frontier_reach_m),
             ("explore.sonar_stop_m", self.sonar_stop_m),
+            ("explore.echo_memory_m", self.echo_memory_m),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("{name} = {v}: must be a non-negative number of metres"));
@@ -384,7 +400,7 @@ pub struct Explorer {
     blocked_looks: u32,
     /// Translations refused by the step guard.
     guarded_steps: u64,
-    /// The latest sonar readings, as a bumper.
+    /// The latest sonar readings and the echoes of the last steps, as a bumper.
     sonar_stop: SonarStop,
     /// Decisions whose translation the sonar stop refused.
     sonar_stops: u64,
@@ -392,6 +408,11 @@ pub struct Explorer {
     /// was refused already (counted once).
     refusals_in_a_row: u32,
     refused_now: bool,
+    /// Remembered echoes that refused a step, as cells of the map with the step they did it at:
+    /// obstacles for the planner ([`ExploreConfig::refused_echo_steps`]).
+    refused_echoes: Vec<(Cell, u64)>,
+    /// The estimated pose and the map's cells of the current decision.
+    frame: Option<(Pose2, slam_core::CellGeometry)>,
     /// The cells the estimated pose has stood on.
     trail: Trail,
     /// Planning over the trail, because nothing was reachable without it.
@@ -410,7 +431,7 @@ impl Explorer {
     pub fn new(config: ExploreConfig) -> Self {
         Self {
             follower: WaypointFollower::new(config.pid.clone()),
-            sonar_stop: SonarStop::new(config.sonar_stop_m),
+            sonar_stop: SonarStop::with_memory(config.sonar_stop_m, config.robot_radius_m, config.echo_memory_m),
             config,
             mode: Mode::Idle,
             steps: 0,
@@ -432,6 +453,8 @@ impl Explorer {
             sonar_stops: 0,
             refusals_in_a_row: 0,
             refused_now: false,
+            refused_echoes: Vec::new(),
+            frame: None,
             trail: Trail::new(),
             on_trail: false,
             on_whole_trail: false,
@@ -466,6 +489,9 @@ impl Explorer {
         self.refused_now = false;
         let decision = self.decide(map, pose);
         self.sonar_stop.forget();
+        if let ExploreDecision::Move(cmd) = &decision {
+            self.sonar_stop.moved(cmd);
+        }
         if self.refused_now {
             self.sonar_stops += 1;
             self.refusals_in_a_row += 1;
@@ -476,6 +502,7 @@ impl Explorer {
     }
 
     fn decide(&mut self, map: &OccupancyGrid, pose: &Pose2) -> ExploreDecision {
+        self.frame = Some((*pose, *map.geometry()));
         if let Some(reason) = self.stopped {
             return ExploreDecision::Stop(reason);
         }
@@ -644,10 +671,32 @@ impl Explorer {
     /// next time.
     fn emit(&mut self, cmd: MotionCommand) -> ExploreDecision {
         if !self.sonar_stop.allows(&cmd) {
-            self.refused_now = true;
+            self.refuse(&cmd);
             return self.look_around();
         }
         self.issue(cmd)
+    }
+
+    /// Counts a refusal by the sonar stop, and when a remembered echo refused `cmd`, keeps it for
+    /// the planner ([`ExploreConfig::refused_echo_steps`]).
+    fn refuse(&mut self, cmd: &MotionCommand) {
+        self.refused_now = true;
+        if self.config.refused_echo_steps == 0 {
+            return;
+        }
+        if let (Some((bx, by)), Some((pose, geometry))) = (self.sonar_stop.remembered_obstacle(cmd), self.frame) {
+            let (x, y) = pose.transform_point(bx, by);
+            let cell = geometry.cell_of(x, y);
+            self.refused_echoes.retain(|&(c, _)| c != cell);
+            self.refused_echoes.push((cell, self.steps));
+        }
+    }
+
+    /// The cells of the remembered echoes that refused a step in the last
+    /// [`ExploreConfig::refused_echo_steps`] commands (as of the last search): occupied in the
+    /// planning snapshot.
+    pub fn refused_echoes(&self) -> impl Iterator<Item = Cell> + '_ {
+        self.refused_echoes.iter().map(|&(cell, _)| cell)
     }
 
     /// Turns on the spot so that the sonars look around, and searches again at the next call.
@@ -770,7 +819,7 @@ impl Explorer {
     /// the current map does (see [`Explorer::step_is_clear`]). Counts the refusal.
     fn step_allowed(&mut self, map: &OccupancyGrid, pose: &Pose2, cmd: &MotionCommand) -> bool {
         if !self.sonar_stop.allows(cmd) {
-            self.refused_now = true;
+            self.refuse(cmd);
             return false;
         }
         if !self.step_is_clear(map, pose, cmd) {
@@ -838,6 +887,11 @@ impl Explorer {
         let robot = geometry.cell_of(pose.x_m, pose.y_m);
         let mut nav = NavGrid::from_map(map, &[robot], c.nav_margin_cells);
         nav.mark_footprint_free(robot, c.robot_radius_m / res);
+        let (steps, keep) = (self.steps, self.config.refused_echo_steps);
+        self.refused_echoes.retain(|&(_, at)| steps.saturating_sub(at) < keep);
+        for &(cell, _) in &self.refused_echoes {
+            nav.set(cell, NavCell::Occupied);
+        }
         let plain = InflatedGrid::with_unknown(
             &nav,
             inflation_radius_cells(c.robot_radius_m, c.inflation_margin_m, res),

@@ -15,6 +15,8 @@
 //! - [`pid`]: the seed's PID on the heading error and a waypoint follower;
 //! - [`trail`]: the cells the robot has stood on, a way through doors that sonar arcs closed;
 //! - [`sonar_stop`]: the sonars as a bumper, refusing steps into echoes the map does not show;
+//! - [`echo_memory`]: the echoes of the last steps in the body frame, so that the bumper still
+//!   hears an obstacle a turn has taken out of every cone;
 //! - [`explorer`]: the loop that ties them together, one command per call, and always says why it
 //!   stops.
 //!
@@ -52,6 +54,7 @@
 
 pub mod clearance;
 pub mod dstar_lite;
+pub mod echo_memory;
 pub mod explorer;
 pub mod frontier;
 pub mod grid_window;

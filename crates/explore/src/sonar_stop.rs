@@ -15,8 +15,10 @@
 //! pass a door jamb a few centimetres off (its inflation is measured between cell centres), and a
 //! body that is too close must be able to leave. Sonar cones are narrow (15 degrees), so
 //! obstacles between the four axes go unheard; this is a last line of defence, not the planner's
-//! job.
+//! job. With an [`EchoMemory`] ([`SonarStop::with_memory`]) the stop also remembers the echoes of
+//! the last steps, so that an obstacle heard before a turn still stops a step into it.
 
+use crate::echo_memory::EchoMemory;
 use slam_core::{MotionCommand, SonarMount, SonarReading};
 
 /// One echo in the body frame: the sonar's axis and the measured range.
@@ -32,24 +34,48 @@ struct Echo {
 /// point (`cos(pi / 2)` is 6e-17).
 const PARALLEL_M: f64 = 1e-9;
 
-/// The latest echoes and the stop distance. See the module doc.
+/// Remembered echoes are kept this far from the body (metres; the stop distance when that is
+/// smaller): enough for the commands' error over the few steps between hearing an echo and
+/// walking into it (5 % of each step's length in the simulator), and far less than the stop
+/// distance. The planner takes the robot past walls and through doors a few centimetres off, and
+/// with 2 cm the remembered arcs there refused every step (14 of 33 loop explorations stopped
+/// "blocked"). Each of the six Intel collisions would have come 0.2 to 4.4 cm into a remembered
+/// point.
+pub const REMEMBERED_STOP_M: f64 = 0.01;
+
+/// The latest echoes, the remembered ones, and the stop distance. See the module doc.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SonarStop {
     stop_m: f64,
     echoes: Vec<Echo>,
+    /// The body's radius, for the remembered echoes (the latest are measured from the body's
+    /// edge, where the sensors sit).
+    radius_m: f64,
+    memory: EchoMemory,
 }
 
 impl SonarStop {
     /// A bumper that keeps `stop_m` metres between the body and every echo in the direction of
-    /// travel; 0 disables it. It hears nothing until [`SonarStop::sense`] is called.
+    /// travel; 0 disables it. It hears nothing until [`SonarStop::sense`] is called, and it
+    /// remembers nothing.
     pub fn new(stop_m: f64) -> Self {
-        Self { stop_m, echoes: Vec::new() }
+        Self::with_memory(stop_m, 0.0, 0.0)
+    }
+
+    /// A bumper that also keeps `stop_m` between a body of `radius_m` and the echoes heard until
+    /// the robot has walked `forget_after_m` ([`EchoMemory`]; 0 remembers nothing). The robot's
+    /// moves must be reported with [`SonarStop::moved`].
+    pub fn with_memory(stop_m: f64, radius_m: f64, forget_after_m: f64) -> Self {
+        let forget_after_m = if stop_m > 0.0 { forget_after_m } else { 0.0 };
+        Self { stop_m, echoes: Vec::new(), radius_m, memory: EchoMemory::new(forget_after_m) }
     }
 
     /// Takes the latest readings, one per mount (extra readings or mounts are ignored); no-echo
-    /// readings and echoes that are not finite are left out. Allocates only when there are more
-    /// sonars than ever before.
+    /// readings and echoes that are not finite are left out. The memory forgets what they prove
+    /// wrong and remembers their echoes. Allocates only when there are more sonars than ever
+    /// before (and the memory up to its bound).
     pub fn sense(&mut self, mounts: &[SonarMount], readings: &[SonarReading]) {
+        self.memory.hear(mounts, readings);
         self.echoes.clear();
         for (mount, reading) in mounts.iter().zip(readings) {
             if let Some(range_m) = reading.range_m().filter(|z| z.is_finite()) {
@@ -60,7 +86,9 @@ impl SonarStop {
     }
 
     /// Whether `cmd` may be executed: true for rotations on the spot, when disabled, and unless the
-    /// step moves towards an echo and would end nearer than the stop distance to it.
+    /// step moves towards a latest echo and would end nearer than the stop distance to it, or
+    /// comes nearer to a remembered one and within the stop distance of it
+    /// ([`EchoMemory::allows`]).
     pub fn allows(&self, cmd: &MotionCommand) -> bool {
         if self.stop_m <= 0.0 || (cmd.dx_m == 0.0 && cmd.dy_m == 0.0) {
             return true;
@@ -68,12 +96,32 @@ impl SonarStop {
         self.echoes.iter().all(|e| {
             let towards_m = cmd.dx_m * e.axis_x + cmd.dy_m * e.axis_y;
             towards_m <= PARALLEL_M || e.range_m - towards_m >= self.stop_m
-        })
+        }) && self.memory.allows(cmd, self.radius_m, self.stop_m.min(REMEMBERED_STOP_M))
     }
 
-    /// Forgets the readings: until the next [`SonarStop::sense`] it hears nothing.
+    /// The remembered echo (body frame, metres) that refuses `cmd`, when the memory refuses it
+    /// ([`EchoMemory::refusing_point`]; a refusal by the latest readings alone gives `None`).
+    pub fn remembered_obstacle(&self, cmd: &MotionCommand) -> Option<(f64, f64)> {
+        if self.stop_m <= 0.0 {
+            return None;
+        }
+        self.memory.refusing_point(cmd, self.radius_m, self.stop_m.min(REMEMBERED_STOP_M))
+    }
+
+    /// The robot executed `cmd`: the remembered echoes follow it into the new body frame.
+    pub fn moved(&mut self, cmd: &MotionCommand) {
+        self.memory.moved(cmd);
+    }
+
+    /// Forgets the latest readings: until the next [`SonarStop::sense`] it hears nothing new (the
+    /// remembered echoes stay).
     pub fn forget(&mut self) {
         self.echoes.clear();
+    }
+
+    /// The echoes remembered ([`EchoMemory`]).
+    pub fn memory(&self) -> &EchoMemory {
+        &self.memory
     }
 
     /// The nearest echo heard, in metres from its sensor.
@@ -148,6 +196,36 @@ mod tests {
         assert!(off.allows(&cmd));
         // Before any reading it hears nothing.
         assert!(SonarStop::new(0.05).allows(&cmd));
+    }
+
+    #[test]
+    fn a_remembered_echo_stops_a_step_into_it_after_a_turn() {
+        // The front sonar hears a post 3 cm ahead; the robot turns 45 degrees left on the spot and
+        // hears nothing now (the post lies at -45 degrees, between the front and right cones). A
+        // 4 cm step ahead would take the body from 3 cm to 0.7 cm off the post's point at (0.0778,
+        // -0.0778): sqrt(0.0378^2 + 0.0778^2) - 0.08 = 0.0065 m, below the 1 cm kept from
+        // remembered echoes. The stop without memory lets it through.
+        let mounts = CrawlerGeometry::default().sonars;
+        let post =
+            [SonarReading::Echo { range_m: 0.03 }, SonarReading::NoEcho, SonarReading::NoEcho, SonarReading::NoEcho];
+        let turn = MotionCommand::new(0.0, 0.0, 45f64.to_radians());
+        let ahead = MotionCommand::new(0.04, 0.0, 0.0);
+        let mut with = SonarStop::with_memory(0.05, 0.08, 0.5);
+        let mut without = SonarStop::new(0.05);
+        for stop in [&mut with, &mut without] {
+            stop.sense(&mounts, &post);
+            assert!(stop.allows(&turn));
+            stop.forget();
+            stop.moved(&turn);
+            stop.sense(&mounts, &[SonarReading::NoEcho; 4]);
+        }
+        assert!(!with.allows(&ahead));
+        assert!(without.allows(&ahead));
+        // A 1 cm step ahead only comes within 2.3 cm (sqrt(0.0678^2 + 0.0778^2) - 0.08 = 0.0232):
+        // allowed, as is walking away from the post.
+        assert!(with.allows(&MotionCommand::new(0.01, 0.0, 0.0)));
+        assert!(with.allows(&MotionCommand::new(0.0, 0.04, 0.0)));
+        assert_eq!(with.memory().len(), 5);
     }
 
     #[test]

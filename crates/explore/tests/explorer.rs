@@ -661,28 +661,113 @@ fn translations_refused_for_a_whole_turn_stop_the_run_as_sonar_blocked() {
     // off on every side (what a robot boxed in by obstacles missing from the map would hear):
     // every translation is refused, the explorer turns instead, and after a full turn of refusals
     // (`blocked_look_arounds`, 24) it stops and says why.
+    // Without the echo memory, the refusals are all there is: 24 turns, 24 refusals (the pose is
+    // held still, so every escape heads straight east).
     let (_, map, pose) = inside_the_west_walls_inflation();
-    let mut explorer = Explorer::new(ExploreConfig::default());
     let mounts = CrawlerGeometry::default().sonars;
     let boxed_in = [SonarReading::Echo { range_m: 0.02 }; 4];
-    let mut turns = 0;
-    let reason = loop {
-        explorer.sense(&mounts, &boxed_in);
-        match explorer.next_command(&map, &pose) {
-            ExploreDecision::Move(cmd) => {
-                assert!(cmd.dx_m == 0.0 && cmd.dy_m == 0.0, "a translation got through: {cmd:?}");
-                turns += 1;
-                assert!(turns <= 24, "no stop after {turns} refusals");
+    let latest_only = ExploreConfig { echo_memory_m: 0.0, ..ExploreConfig::default() };
+    let boxed_in_run = |config: ExploreConfig, turn_the_pose: bool| {
+        let mut explorer = Explorer::new(config);
+        let mut pose = pose;
+        let mut turns = 0;
+        let reason = loop {
+            explorer.sense(&mounts, &boxed_in);
+            match explorer.next_command(&map, &pose) {
+                ExploreDecision::Move(cmd) => {
+                    assert!(cmd.dx_m == 0.0 && cmd.dy_m == 0.0, "a translation got through: {cmd:?}");
+                    if turn_the_pose {
+                        pose = cmd.apply(&pose);
+                    }
+                    turns += 1;
+                    assert!(turns <= 100, "no stop after {turns} turns");
+                }
+                ExploreDecision::Stop(reason) => break reason,
             }
-            ExploreDecision::Stop(reason) => break reason,
-        }
+        };
+        (reason, turns, explorer.sonar_stops())
     };
-    assert_eq!(reason, StopReason::SonarBlocked { refusals: 24 });
-    assert_eq!((turns, explorer.sonar_stops()), (24, 24));
-    // Without readings the stop hears nothing: the same explorer config escapes east at once.
-    let mut explorer = Explorer::new(ExploreConfig::default());
+    assert_eq!(boxed_in_run(latest_only.clone(), false), (StopReason::SonarBlocked { refusals: 24 }, 24, 24));
+    // With it (the default), each refused escape leaves the echo it ran into in the planning
+    // snapshot, so the next escape heads elsewhere and the robot turns to it first (the pose
+    // follows the turns here, or it would never face the new way out): more turns, the same stop
+    // after 24 refusals.
+    let (reason, turns, refusals) = boxed_in_run(ExploreConfig::default(), true);
+    assert_eq!((reason, refusals), (StopReason::SonarBlocked { refusals: 24 }, 24));
+    assert!(turns > 24, "{turns}");
+    // Without the memory, the readings serve one decision only: without new ones the same
+    // explorer escapes east at once.
+    let mut explorer = Explorer::new(latest_only);
     explorer.sense(&mounts, &boxed_in);
     let _ = explorer.next_command(&map, &pose);
     let ExploreDecision::Move(cmd) = explorer.next_command(&map, &pose) else { panic!("expected a move") };
     assert!(cmd.dx_m > 0.0, "the readings of the previous decision were used again: {cmd:?}");
+    // With it, the echo heard 2 cm east is remembered, and the step east stays refused.
+    let mut explorer = Explorer::new(ExploreConfig::default());
+    explorer.sense(&mounts, &boxed_in);
+    let _ = explorer.next_command(&map, &pose);
+    let ExploreDecision::Move(cmd) = explorer.next_command(&map, &pose) else { panic!("expected a move") };
+    assert!(cmd.dx_m == 0.0 && cmd.dy_m == 0.0, "a remembered echo was forgotten: {cmd:?}");
+}
+
+#[test]
+fn an_echo_that_refused_a_step_is_an_obstacle_for_the_next_plans() {
+    // In the west room at (0.3, 0.6) facing east, where the first plan leads; the front sonar
+    // hears an echo 2 cm ahead that neither the world nor the map has (a stray echo). The step is
+    // refused; the remembered echo, on the arc 0.02 m from the sensor at (0.38, 0.6) (x from
+    // 0.3998 to 0.4, y from 0.5974 to 0.6026), is occupied in the next search's snapshot: one of
+    // the arc's cells, the one of the point the step would have come nearest to.
+    let world = World::two_rooms(8);
+    let pool = TilePool::new(64);
+    let mut map = OccupancyGrid::new(&GridConfig::default());
+    let mut pose = Pose2::new(0.3, 0.6, 0.0);
+    world.sense(&mut map, &pool, &pose, 12);
+    let mounts = CrawlerGeometry::default().sonars;
+    let stray =
+        [SonarReading::Echo { range_m: 0.02 }, SonarReading::NoEcho, SonarReading::NoEcho, SonarReading::NoEcho];
+    let mut echo_cells: Vec<Cell> = (-2..=2)
+        .map(|k| {
+            let b = f64::from(k) * 3.75f64.to_radians();
+            map.geometry().cell_of(0.38 + 0.02 * b.cos(), 0.6 + 0.02 * b.sin())
+        })
+        .collect();
+    echo_cells.dedup();
+    assert!(echo_cells.len() >= 2, "{echo_cells:?}");
+    let occupied = |explorer: &Explorer| {
+        echo_cells
+            .iter()
+            .filter(|&&c| explorer.nav_grid().is_some_and(|n| n.get(c) == explore::NavCell::Occupied))
+            .count()
+    };
+    let mut explorer = Explorer::new(ExploreConfig { refused_echo_steps: 50, ..ExploreConfig::default() });
+    explorer.sense(&mounts, &stray);
+    let ExploreDecision::Move(first) = explorer.next_command(&map, &pose) else { panic!("expected a move") };
+    assert!(first.dx_m == 0.0 && first.dy_m == 0.0, "the step into the echo got through: {first:?}");
+    assert_eq!((explorer.sonar_stops(), occupied(&explorer)), (1, 0));
+    pose = first.apply(&pose);
+    let _ = explorer.next_command(&map, &pose);
+    assert_eq!(occupied(&explorer), 1);
+    assert_eq!(explorer.refused_echoes().count(), 1);
+    // Exploring on from there (the world has nothing there), it is gone from the snapshots after
+    // `refused_echo_steps` commands (50 here; the default 300 outlasts this small world's
+    // exploration), and the map decides again.
+    let mut forgotten_at = None;
+    while forgotten_at.is_none() {
+        world.sense(&mut map, &pool, &pose, 12);
+        explorer.sense(&mounts, &world.sonar_readings(&pose));
+        match explorer.next_command(&map, &pose) {
+            ExploreDecision::Move(cmd) => {
+                let next = cmd.apply(&pose);
+                assert!(!world.collides(next.x_m, next.y_m, explorer.config().robot_radius_m));
+                pose = next;
+            }
+            ExploreDecision::Stop(reason) => panic!("stopped at {}: {reason:?}", explorer.steps()),
+        }
+        if occupied(&explorer) == 0 {
+            forgotten_at = Some(explorer.steps());
+        }
+    }
+    let steps = forgotten_at.unwrap();
+    assert!((50..60).contains(&steps), "{steps}");
+    assert_eq!(explorer.refused_echoes().count(), 0);
 }
