@@ -3,17 +3,22 @@
 //!
 //! The four 15-degree cones leave most directions unheard, and the body is wider than the front
 //! cone up to 0.6 m ahead. In the Intel building, every one of the six collisions of eight
-//! exploration runs (2026-12-21 defaults) hit an obstacle that the front sonar had heard two to six
-//! steps before, 2 to 19 cm away: the robot then turned by 30 to 60 degrees, which put the obstacle
+//! exploration runs (2026-12-21 defaults) hit an obstacle that the front sonar had heard two to four
+//! steps before, 2 to 19 cm away: the robot then turned by 20 to 60 degrees, which put the obstacle
 //! between the cones, and stepped into it (`docs/experiments.md`, "Remembered echoes").
 //!
-//! Each echo is kept as points on its arc (the echo came from somewhere on it) in the body frame,
-//! carried along by the commands the robot executes ([`EchoMemory::moved`]), like a local costmap
-//! kept in the odometry frame: over the few steps that matter, the commands are accurate to
-//! millimetres, however far the map's estimate is off. A point is forgotten once the robot has
-//! walked `forget_after_m` since it was heard, and when a later reading proves it wrong: an echo
-//! from farther away in a cone that covers the point (a sonar reports the nearest echo in its cone,
-//! so nothing was there). A reading without an echo proves nothing (sonars drop echoes).
+//! Each echo is kept as points in the body frame, carried along by the commands the robot executes
+//! ([`EchoMemory::moved`]), like a local costmap kept in the odometry frame: over the few steps that
+//! matter, the commands are accurate to millimetres, however far the map's estimate is off. The
+//! points lie across the sensor's axis at the measured range, over the cone's width and
+//! [`SURFACE_BEYOND_CONE_M`] beyond either edge: the surface that returned the echo lies somewhere
+//! on the cone's arc and goes on beyond the cone, as the latest readings' stop assumes of a wall
+//! across the axis ([`crate::sonar_stop`]). Points on the arc alone missed the rest of a slanted
+//! surface (one of the Intel collisions left after the memory came 3.5 cm beside the arc's
+//! points). A point is forgotten once the robot has walked `forget_after_m` since it was heard,
+//! and when a later reading proves it wrong: an echo from farther away in a cone that covers the
+//! point (a sonar reports the nearest echo in its cone, so nothing was there). A reading without an
+//! echo proves nothing (sonars drop echoes).
 //!
 //! A translation is refused when it brings the body's disc nearer to a remembered point and
 //! within the stop distance of it anywhere along the step (see [`EchoMemory::allows`]). Steps
@@ -22,14 +27,17 @@
 
 use slam_core::{MotionCommand, Pose2, SonarMount, SonarReading};
 
-/// Points sampled on each echo's arc, edges and axis included.
-const ARC_POINTS: usize = 5;
-/// Echoes farther than this from their sensor are not kept (metres). The points sample the
-/// echo's whole arc, and only one of them is the obstacle; the arc of a far echo spans a door
-/// (at 0.5 m, 15 degrees span 13 cm), and its other points then refused every step through it.
-/// Near echoes are the ones a turn takes out of sight before the robot reaches them; farther ones
-/// the front sonar hears again on the way.
-const MAX_KEPT_RANGE_M: f64 = 0.25;
+/// Points kept per echo, evenly across its axis (the middle one on the axis).
+pub const ECHO_POINTS: usize = 11;
+/// How far beyond the cone's edges a remembered echo's surface reaches (metres): at the ranges kept
+/// (up to [`MAX_KEPT_RANGE_M`]) the cone is 0 to 6.6 cm wide, and a wall or a box seen there is
+/// larger.
+pub const SURFACE_BEYOND_CONE_M: f64 = 0.05;
+/// Echoes farther than this from their sensor are not kept (metres). A far echo's points span a
+/// door (at 0.5 m the cone alone is 13 cm wide), and with echoes up to 1 m kept, points there
+/// refused every step through it. Near echoes are the ones a turn takes out of sight before the
+/// robot reaches them; farther ones the front sonar hears again on the way.
+pub const MAX_KEPT_RANGE_M: f64 = 0.25;
 /// A later echo must lie this much farther than a point for it to prove the point wrong (metres):
 /// a few standard deviations of the simulated sonar's range noise (1 cm plus 1 % of the range).
 const CONTRADICTION_MARGIN_M: f64 = 0.03;
@@ -37,12 +45,10 @@ const CONTRADICTION_MARGIN_M: f64 = 0.03;
 /// the edge of the cone is where the echo's direction is least certain.
 const CONTRADICTION_HALF_OPENING_SHARE: f64 = 0.8;
 /// At most this many points are kept; the oldest go first (256 echoes).
-const CAPACITY: usize = 256 * ARC_POINTS;
-/// Steps that come nearer to a point by less than this (metres) pass beside it: the points sample
-/// the arc the echo came from, and a body walking along a wall passes the arc's points ahead of the
-/// side sonar's axis about a millimetre nearer (a point 7.5 degrees ahead of the side at 0.12 m from
-/// the centre: 0.12 (1 - cos 7.5 deg) = 1.0 mm). Walking into an obstacle comes centimetres nearer
-/// (2.3 cm for a 4 cm step towards a post at 45 degrees).
+const CAPACITY: usize = 256 * ECHO_POINTS;
+/// Steps that come nearer to a point by less than this (metres) pass beside it, and rounding never
+/// refuses a step along a remembered wall. Walking into an obstacle comes centimetres nearer (2.3
+/// cm for a 4 cm step towards a post at 45 degrees).
 const APPROACH_M: f64 = 0.002;
 
 /// One point of a remembered echo, in the body frame of now.
@@ -76,7 +82,7 @@ impl EchoMemory {
         self.forget_after_m > 0.0
     }
 
-    /// The number of points held (each echo is [`ARC_POINTS`] points).
+    /// The number of points held (each echo is [`ECHO_POINTS`] points).
     pub fn len(&self) -> usize {
         self.points.len()
     }
@@ -104,11 +110,10 @@ impl EchoMemory {
             let Some(range_m) = echo_range_m(reading).filter(|&z| z <= MAX_KEPT_RANGE_M) else {
                 continue;
             };
-            let half = mount.half_opening_rad();
-            for k in 0..ARC_POINTS {
-                let bearing = -half + 2.0 * half * k as f64 / (ARC_POINTS - 1) as f64;
-                let (s, c) = bearing.sin_cos();
-                let (x_m, y_m) = mount.robot_from_sensor.transform_point(range_m * c, range_m * s);
+            let half_width_m = range_m * mount.half_opening_rad().tan() + SURFACE_BEYOND_CONE_M;
+            for k in 0..ECHO_POINTS {
+                let offset_m = half_width_m * (2.0 * k as f64 / (ECHO_POINTS - 1) as f64 - 1.0);
+                let (x_m, y_m) = mount.robot_from_sensor.transform_point(range_m, offset_m);
                 self.points.push(Point { x_m, y_m, heard_at_m: self.walked_m });
             }
         }
@@ -191,7 +196,8 @@ mod tests {
     use slam_core::CrawlerGeometry;
 
     const RADIUS_M: f64 = 0.08;
-    const STOP_M: f64 = 0.05;
+    /// The distance the sonar stop keeps from remembered echoes.
+    const STOP_M: f64 = 0.01;
 
     fn readings(ranges: [Option<f64>; 4]) -> Vec<SonarReading> {
         ranges.iter().map(|r| r.map_or(SonarReading::NoEcho, |range_m| SonarReading::Echo { range_m })).collect()
@@ -204,17 +210,31 @@ mod tests {
         memory
     }
 
+    /// Half the width of a remembered echo at `range_m`: the cone's half width plus the surface
+    /// beyond it.
+    fn half_width_m(range_m: f64) -> f64 {
+        range_m * 7.5f64.to_radians().tan() + SURFACE_BEYOND_CONE_M
+    }
+
     #[test]
-    fn an_echo_is_kept_as_points_on_its_arc_in_the_body_frame() {
-        // Front sonar at (0.08, 0), echo at 0.10 m: the axis point is at x = 0.18, the edge points
-        // at 7.5 degrees, 0.10 * sin(7.5 deg) = 0.0131 m to either side.
+    fn an_echo_is_kept_as_points_across_its_axis_in_the_body_frame() {
+        // Front sonar at (0.08, 0), echo at 0.10 m: the points lie on x = 0.18, from y = -w to w,
+        // w = 0.10 tan(7.5 deg) + 0.05 = 0.0632 m, 0.0126 m apart, the middle one on the axis.
         let memory = heard([Some(0.10), None, None, None]);
-        assert_eq!(memory.len(), ARC_POINTS);
-        let axis = memory.points[ARC_POINTS / 2];
-        assert!((axis.x_m - 0.18).abs() < 1e-12 && axis.y_m.abs() < 1e-12);
-        let edge = memory.points[0];
-        assert!((edge.y_m + 0.10 * 7.5f64.to_radians().sin()).abs() < 1e-12);
-        assert!((edge.x_m - (0.08 + 0.10 * 7.5f64.to_radians().cos())).abs() < 1e-12);
+        assert_eq!(memory.len(), ECHO_POINTS);
+        let w = half_width_m(0.10);
+        assert!((w - 0.063165).abs() < 1e-6);
+        for (k, p) in memory.points.iter().enumerate() {
+            assert!((p.x_m - 0.18).abs() < 1e-12, "{p:?}");
+            assert!((p.y_m - (-w + 2.0 * w * k as f64 / 10.0)).abs() < 1e-12, "{p:?}");
+        }
+        assert!(memory.points[ECHO_POINTS / 2].y_m.abs() < 1e-12);
+        // The right sonar at (0, -0.08) facing -y: its echo at 0.05 m lies on y = -0.13, and its
+        // first point (offset -w, the sensor's right) at x = -w: the sensor's right is the body's
+        // back.
+        let memory = heard([None, None, None, Some(0.05)]);
+        let first = memory.points[0];
+        assert!((first.y_m + 0.13).abs() < 1e-12 && (first.x_m + half_width_m(0.05)).abs() < 1e-12, "{first:?}");
         // Echoes beyond 0.25 m, no-echo readings and a disabled memory keep nothing.
         assert!(heard([Some(0.26), None, None, None]).is_empty());
         let mut off = EchoMemory::new(0.0);
@@ -231,35 +251,39 @@ mod tests {
         let mut memory = heard([Some(0.02), None, None, None]);
         memory.moved(&MotionCommand::new(0.0, 0.0, 45f64.to_radians()));
         // The axis point (0.10, 0) is now at 0.10 * (cos 45, -sin 45) = (0.0707, -0.0707).
-        let axis = memory.points[ARC_POINTS / 2];
+        let axis = memory.points[ECHO_POINTS / 2];
         assert!((axis.x_m - 0.0707107).abs() < 1e-6 && (axis.y_m + 0.0707107).abs() < 1e-6);
         // After 4 cm ahead the centre is at (0.04, 0): sqrt(0.0307^2 + 0.0707^2) = 0.0771 m from
         // it, 0.077 - 0.08 < 0: into the post.
         let ahead = MotionCommand::new(0.04, 0.0, 0.0);
         assert!(!memory.allows(&ahead, RADIUS_M, STOP_M));
-        // Turning on, stepping back, or to the left (away from it) is allowed.
+        assert!(memory.refusing_point(&ahead, RADIUS_M, STOP_M).is_some());
+        // Turning on, stepping back, or to the left (away from the whole surface) is allowed.
         assert!(memory.allows(&MotionCommand::new(0.0, 0.0, 0.26), RADIUS_M, STOP_M));
         assert!(memory.allows(&MotionCommand::new(-0.04, 0.0, 0.0), RADIUS_M, STOP_M));
         assert!(memory.allows(&MotionCommand::new(0.0, 0.04, 0.0), RADIUS_M, STOP_M));
-        // The current readings alone (the sonar stop) cannot know: nothing is in a cone now.
+        assert_eq!(memory.refusing_point(&MotionCommand::new(0.0, 0.04, 0.0), RADIUS_M, STOP_M), None);
     }
 
     #[test]
     fn a_step_is_judged_by_its_nearest_approach_not_its_end() {
-        // The left sonar at (0, 0.08) hears 0.04 m: the axis point is at (0, 0.12), 0.04 m from the
-        // body. Walking 0.3 m ahead in one step passes it (nearest approach at the start; the arc's
-        // point 7.5 degrees ahead, at (0.0052, 0.1197), is passed 0.1 mm nearer, beside it):
-        // allowed. With the point moved ahead, at (0.1, 0.12) (the robot stepped 0.1 m back), a
-        // step of 0.2 m ahead comes within 0.12 - 0.08 = 0.04 < 0.05 of it half way: refused,
-        // although it ends 0.156 m away.
-        let mut memory = heard([None, Some(0.04), None, None]);
+        // The left sonar at (0, 0.08) hears a wall 2 cm off: its points lie on y = 0.10, 2 cm from
+        // the body. Walking 0.3 m along it in one step passes them at 0.10 >= 0.08 + 0.01: allowed.
+        let memory = heard([None, Some(0.02), None, None]);
         assert!(memory.allows(&MotionCommand::new(0.3, 0.0, 0.0), RADIUS_M, STOP_M));
+        // Heard 0.5 cm off (y = 0.085), and the robot stepped 0.1 m back since: the points lie at
+        // x = 0.1 -+ 0.0507. A step of 0.2 m ahead passes the middle one at 0.085 < 0.09 half way:
+        // refused, although it ends where it started from it (sqrt(0.1^2 + 0.085^2) = 0.131 m).
+        let mut memory = heard([None, Some(0.005), None, None]);
         memory.moved(&MotionCommand::new(-0.1, 0.0, 0.0));
         assert!(!memory.allows(&MotionCommand::new(0.2, 0.0, 0.0), RADIUS_M, STOP_M));
-        // A point farther than the stop distance from the whole step never refuses: 0.06 m beside.
-        let mut memory = heard([None, Some(0.06), None, None]);
-        memory.moved(&MotionCommand::new(-0.1, 0.0, 0.0));
-        assert!(memory.allows(&MotionCommand::new(0.2, 0.0, 0.0), RADIUS_M, STOP_M));
+        let (x, y) = memory.refusing_point(&MotionCommand::new(0.2, 0.0, 0.0), RADIUS_M, STOP_M).unwrap();
+        assert!((y - 0.085).abs() < 1e-9 && (0.049..=0.151).contains(&x), "({x}, {y})");
+        // Shorter steps are judged by where they end: 3 cm ahead ends sqrt(0.0193^2 + 0.085^2) =
+        // 0.0872 m from the nearest point (x = 0.0493), nearer than 0.09: refused; 1 cm ahead ends
+        // sqrt(0.0393^2 + 0.085^2) = 0.0936 m from it: allowed.
+        assert!(!memory.allows(&MotionCommand::new(0.03, 0.0, 0.0), RADIUS_M, STOP_M));
+        assert!(memory.allows(&MotionCommand::new(0.01, 0.0, 0.0), RADIUS_M, STOP_M));
     }
 
     #[test]
@@ -269,14 +293,14 @@ mod tests {
             memory.moved(&MotionCommand::new(0.0, 0.0, 15f64.to_radians()));
         }
         // A full turn later the post is where it was, up to rounding.
-        assert_eq!(memory.len(), ARC_POINTS);
-        let axis = memory.points[ARC_POINTS / 2];
+        assert_eq!(memory.len(), ECHO_POINTS);
+        let axis = memory.points[ECHO_POINTS / 2];
         assert!((axis.x_m - 0.13).abs() < 1e-9 && axis.y_m.abs() < 1e-9);
         // Walking back 0.55 m keeps it (0.6 m), 0.1 m more forgets it.
         for _ in 0..11 {
             memory.moved(&MotionCommand::new(-0.05, 0.0, 0.0));
         }
-        assert_eq!(memory.len(), ARC_POINTS);
+        assert_eq!(memory.len(), ECHO_POINTS);
         memory.moved(&MotionCommand::new(-0.1, 0.0, 0.0));
         assert!(memory.is_empty());
     }
@@ -284,22 +308,23 @@ mod tests {
     #[test]
     fn a_farther_echo_in_the_same_cone_proves_a_point_wrong_and_no_echo_does_not() {
         let mounts = CrawlerGeometry::default().sonars;
-        // A random echo 0.1 m ahead; the next reading of the front sonar hears 0.2 m.
+        // A stray echo 0.1 m ahead (points on x = 0.18, 1.26 cm apart); the next reading of the
+        // front sonar hears 0.2 m.
         let mut memory = heard([Some(0.10), None, None, None]);
         memory.hear(&mounts, &readings([None, None, None, None]));
-        assert_eq!(memory.len(), ARC_POINTS, "a dropped echo proves nothing");
+        assert_eq!(memory.len(), ECHO_POINTS, "a dropped echo proves nothing");
         memory.hear(&mounts, &readings([Some(0.2), None, None, None]));
-        // The three inner points of 0.1 m are gone (0.1 + 0.03 < 0.2; the edge points lie at 7.5
-        // degrees, outside 0.8 of the half opening, and stay); the 0.2 m echo's five are new (at
-        // x = 0.08 + 0.2 cos(b) > 0.2).
+        // Within 0.8 of the half opening (6 degrees: |y| <= 0.10 tan 6 deg = 0.0105 m) only the
+        // middle point lies, and 0.10 + 0.03 < 0.2: it is gone. The others lie outside the cone,
+        // where the reading saw nothing, and stay; the 0.2 m echo's points are new (x = 0.28).
         let near: Vec<_> = memory.points.iter().filter(|p| p.x_m < 0.2).collect();
-        assert_eq!(near.len(), 2, "{near:?}");
-        assert!(near.iter().all(|p| p.y_m.abs() > 0.013));
-        assert_eq!(memory.len(), 2 + ARC_POINTS);
+        assert_eq!(near.len(), ECHO_POINTS - 1, "{near:?}");
+        assert!(near.iter().all(|p| p.y_m.abs() > 0.0105));
+        assert_eq!(memory.len(), 2 * ECHO_POINTS - 1);
         // An echo only slightly farther (within the range noise) proves nothing.
         let mut memory = heard([Some(0.10), None, None, None]);
         memory.hear(&mounts, &readings([Some(0.12), None, None, None]));
-        assert_eq!(memory.len(), 2 * ARC_POINTS);
+        assert_eq!(memory.len(), 2 * ECHO_POINTS);
     }
 
     #[test]

@@ -221,11 +221,12 @@ mod tests {
         }
         assert!(!with.allows(&ahead));
         assert!(without.allows(&ahead));
-        // A 1 cm step ahead only comes within 2.3 cm (sqrt(0.0678^2 + 0.0778^2) - 0.08 = 0.0232):
-        // allowed, as is walking away from the post.
+        // A 1 cm step ahead only comes within 2.3 cm of the post's surface (remembered across the
+        // old axis, now the line through (0.0778, -0.0778) along (1, 1); the centre (0.01, 0) lies
+        // |(-0.0678 - 0.0778)| / sqrt 2 = 0.1029 m from it): allowed, as is walking away from it.
         assert!(with.allows(&MotionCommand::new(0.01, 0.0, 0.0)));
         assert!(with.allows(&MotionCommand::new(0.0, 0.04, 0.0)));
-        assert_eq!(with.memory().len(), 5);
+        assert_eq!(with.memory().len(), crate::echo_memory::ECHO_POINTS);
     }
 
     #[test]

@@ -714,9 +714,9 @@ fn translations_refused_for_a_whole_turn_stop_the_run_as_sonar_blocked() {
 fn an_echo_that_refused_a_step_is_an_obstacle_for_the_next_plans() {
     // In the west room at (0.3, 0.6) facing east, where the first plan leads; the front sonar
     // hears an echo 2 cm ahead that neither the world nor the map has (a stray echo). The step is
-    // refused; the remembered echo, on the arc 0.02 m from the sensor at (0.38, 0.6) (x from
-    // 0.3998 to 0.4, y from 0.5974 to 0.6026), is occupied in the next search's snapshot: one of
-    // the arc's cells, the one of the point the step would have come nearest to.
+    // refused; the remembered echo, across the axis 0.02 m from the sensor at (0.38, 0.6) (x = 0.4,
+    // y within 0.6 -+ (0.02 tan 7.5 deg + 0.05) = 0.6 -+ 0.0526), is occupied in the next search's
+    // snapshot: one of its cells, the one of the point the step would have come nearest to.
     let world = World::two_rooms(8);
     let pool = TilePool::new(64);
     let mut map = OccupancyGrid::new(&GridConfig::default());
@@ -725,12 +725,9 @@ fn an_echo_that_refused_a_step_is_an_obstacle_for_the_next_plans() {
     let mounts = CrawlerGeometry::default().sonars;
     let stray =
         [SonarReading::Echo { range_m: 0.02 }, SonarReading::NoEcho, SonarReading::NoEcho, SonarReading::NoEcho];
-    let mut echo_cells: Vec<Cell> = (-2..=2)
-        .map(|k| {
-            let b = f64::from(k) * 3.75f64.to_radians();
-            map.geometry().cell_of(0.38 + 0.02 * b.cos(), 0.6 + 0.02 * b.sin())
-        })
-        .collect();
+    let half_width_m = 0.02 * 7.5f64.to_radians().tan() + explore::echo_memory::SURFACE_BEYOND_CONE_M;
+    let mut echo_cells: Vec<Cell> =
+        (-5..=5).map(|k| map.geometry().cell_of(0.4, 0.6 + half_width_m * f64::from(k) / 5.0)).collect();
     echo_cells.dedup();
     assert!(echo_cells.len() >= 2, "{echo_cells:?}");
     let occupied = |explorer: &Explorer| {
