@@ -101,9 +101,9 @@ impl EchoMemory {
         }
         for (mount, reading) in mounts.iter().zip(readings) {
             if let Some(range_m) = echo_range_m(reading) {
-                let sensor = &mount.robot_from_sensor;
+                let sensor_from_robot = mount.robot_from_sensor.inverse();
                 let limit_rad = CONTRADICTION_HALF_OPENING_SHARE * mount.half_opening_rad();
-                self.points.retain(|p| !proved_wrong(sensor, limit_rad, range_m, p));
+                self.points.retain(|p| !proved_wrong(&sensor_from_robot, limit_rad, range_m, p));
             }
         }
         for (mount, reading) in mounts.iter().zip(readings) {
@@ -182,10 +182,11 @@ fn echo_range_m(reading: &SonarReading) -> Option<f64> {
     reading.range_m().filter(|z| z.is_finite() && *z > 0.0)
 }
 
-/// Whether an echo at `range_m` from `sensor` (body frame) shows that nothing stood at `p`: the
-/// point lies within `limit_rad` of the cone's axis and clearly nearer than the echo.
-fn proved_wrong(sensor: &Pose2, limit_rad: f64, range_m: f64, p: &Point) -> bool {
-    let (x, y) = sensor.inverse().transform_point(p.x_m, p.y_m);
+/// Whether an echo at `range_m` from a sensor (`sensor_from_robot`: the inverse of its mount)
+/// shows that nothing stood at `p`: the point lies within `limit_rad` of the cone's axis and
+/// clearly nearer than the echo.
+fn proved_wrong(sensor_from_robot: &Pose2, limit_rad: f64, range_m: f64, p: &Point) -> bool {
+    let (x, y) = sensor_from_robot.transform_point(p.x_m, p.y_m);
     let distance_m = x.hypot(y);
     x > 0.0 && y.atan2(x).abs() <= limit_rad && distance_m + CONTRADICTION_MARGIN_M < range_m
 }

@@ -136,8 +136,8 @@ pub struct ExploreConfig {
     pub sonar_stop_m: f64,
     /// The sonar stop remembers the echoes heard until the robot has walked this far, metres
     /// (default 0.3; 0: only the latest readings count; [`crate::echo_memory`]): a step that comes
-    /// nearer to a remembered echo and within `sonar_stop_m` of it is refused like one into a
-    /// latest echo. The echoes follow the commands issued, so the caller must execute every
+    /// nearer to a remembered echo and within [`crate::sonar_stop::REMEMBERED_STOP_M`] (1 cm) of it
+    /// is refused like one into a latest echo. The echoes follow the commands issued, so the caller must execute every
     /// [`ExploreDecision::Move`] (as the simulator and the robot do).
     pub echo_memory_m: f64,
     /// A remembered echo that refused a step stands in the planning snapshot as an occupied cell

@@ -37,10 +37,10 @@ const PARALLEL_M: f64 = 1e-9;
 /// Remembered echoes are kept this far from the body (metres; the stop distance when that is
 /// smaller): enough for the commands' error over the few steps between hearing an echo and
 /// walking into it (5 % of each step's length in the simulator), and far less than the stop
-/// distance. The planner takes the robot past walls and through doors a few centimetres off, and
-/// with 2 cm the remembered arcs there refused every step (14 of 33 loop explorations stopped
-/// "blocked"). Each of the six Intel collisions would have come 0.2 to 4.4 cm into a remembered
-/// point.
+/// distance, because the planner takes the robot past walls and through doors a few centimetres
+/// off (the remembered echoes there refuse only what would nearly touch them). With the true poses,
+/// each of the six Intel collisions behind the memory would have come 0.2 to 4.4 cm into a
+/// remembered point.
 pub const REMEMBERED_STOP_M: f64 = 0.01;
 
 /// The latest echoes, the remembered ones, and the stop distance. See the module doc.
@@ -96,7 +96,12 @@ impl SonarStop {
         self.echoes.iter().all(|e| {
             let towards_m = cmd.dx_m * e.axis_x + cmd.dy_m * e.axis_y;
             towards_m <= PARALLEL_M || e.range_m - towards_m >= self.stop_m
-        }) && self.memory.allows(cmd, self.radius_m, self.stop_m.min(REMEMBERED_STOP_M))
+        }) && self.memory.allows(cmd, self.radius_m, self.remembered_stop_m())
+    }
+
+    /// The distance kept from remembered echoes ([`REMEMBERED_STOP_M`]).
+    fn remembered_stop_m(&self) -> f64 {
+        self.stop_m.min(REMEMBERED_STOP_M)
     }
 
     /// The remembered echo (body frame, metres) that refuses `cmd`, when the memory refuses it
@@ -105,7 +110,7 @@ impl SonarStop {
         if self.stop_m <= 0.0 {
             return None;
         }
-        self.memory.refusing_point(cmd, self.radius_m, self.stop_m.min(REMEMBERED_STOP_M))
+        self.memory.refusing_point(cmd, self.radius_m, self.remembered_stop_m())
     }
 
     /// The robot executed `cmd`: the remembered echoes follow it into the new body frame.
