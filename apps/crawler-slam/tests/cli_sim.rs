@@ -362,10 +362,10 @@ fn exploring_the_loop_mostly_stops_by_itself_and_without_collisions() {
 /// Issue 5's full check 1: `sim --explore --steps 6000 --seed 1` on the loop stops with
 /// `explored`, at least 90 % of the reachable free space mapped and no collision, and the filter's
 /// running ATE stays below dead reckoning's at every step from the 100th on. Measured: explored
-/// 0.950 after 3384 steps, LF ATE 0.165 m against 7.59 m (0.898 with the occupied band centred on
-/// the echo, before 2026-12-21). Of 36 seeds, 16 meet the stop, coverage and collision terms and
-/// 8 of them the running ATE too; the other 8 are above dead reckoning's until step 109 to 321
-/// (`docs/experiments.md`).
+/// 0.9004 after 3590 steps, LF ATE 0.290 m against 6.67 m, with the remembered echoes of the sonar
+/// stop (before them: 0.950 after 3384 steps; 0.898 with the occupied band centred on the echo,
+/// before 2026-12-21). Of 36 seeds, 17 meet the stop, coverage, collision and final ATE terms (the
+/// running ATE was last counted before the remembered echoes: 8 of 16; `docs/experiments.md`).
 #[test]
 fn issue_5_check_1_loop_is_explored_to_90_percent() {
     let (r, running) = explore_loop_seed_1();
