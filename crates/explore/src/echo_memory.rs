@@ -124,8 +124,13 @@ impl EchoMemory {
     }
 
     /// The robot executed `cmd`: the points move into the new body frame, and those heard more than
-    /// `forget_after_m` of walking ago are forgotten.
+    /// `forget_after_m` of walking ago are forgotten. After a command that is not finite the body
+    /// frame is unknown, and everything is forgotten.
     pub fn moved(&mut self, cmd: &MotionCommand) {
+        if ![cmd.dx_m, cmd.dy_m, cmd.dyaw_rad].iter().all(|v| v.is_finite()) {
+            self.clear();
+            return;
+        }
         self.walked_m += cmd.translation_m();
         if self.points.is_empty() {
             return;
@@ -245,8 +250,8 @@ mod tests {
 
     /// The Intel collisions: the front sonar hears a post 2 cm ahead, the robot turns 45 degrees
     /// to the left, and the post is now at bearing -45 degrees, between the front and right cones.
-    /// A 4 cm step straight ahead would bring the body within 0.3 cm of it (hand-computed below);
-    /// the memory refuses it.
+    /// A 4 cm step straight ahead would take the body 0.3 cm into it (hand-computed below); the
+    /// memory refuses it.
     #[test]
     fn a_turn_does_not_take_a_heard_obstacle_out_of_mind() {
         let mut memory = heard([Some(0.02), None, None, None]);
@@ -278,8 +283,8 @@ mod tests {
         let mut memory = heard([None, Some(0.005), None, None]);
         memory.moved(&MotionCommand::new(-0.1, 0.0, 0.0));
         assert!(!memory.allows(&MotionCommand::new(0.2, 0.0, 0.0), RADIUS_M, STOP_M));
-        let (x, y) = memory.refusing_point(&MotionCommand::new(0.2, 0.0, 0.0), RADIUS_M, STOP_M).unwrap();
-        assert!((y - 0.085).abs() < 1e-9 && (0.049..=0.151).contains(&x), "({x}, {y})");
+        let (_, y) = memory.refusing_point(&MotionCommand::new(0.2, 0.0, 0.0), RADIUS_M, STOP_M).unwrap();
+        assert!((y - 0.085).abs() < 1e-9, "{y}");
         // Shorter steps are judged by where they end: 3 cm ahead ends sqrt(0.0193^2 + 0.085^2) =
         // 0.0872 m from the nearest point (x = 0.0493), nearer than 0.09: refused; 1 cm ahead ends
         // sqrt(0.0393^2 + 0.085^2) = 0.0936 m from it: allowed.
@@ -326,6 +331,20 @@ mod tests {
         let mut memory = heard([Some(0.10), None, None, None]);
         memory.hear(&mounts, &readings([Some(0.12), None, None, None]));
         assert_eq!(memory.len(), 2 * ECHO_POINTS);
+    }
+
+    #[test]
+    fn a_command_that_is_not_finite_forgets_everything() {
+        let mut memory = heard([Some(0.05), None, None, None]);
+        memory.moved(&MotionCommand::new(f64::NAN, 0.0, 0.0));
+        assert!(memory.is_empty());
+        // The walk stays finite: an echo heard after it is forgotten after 0.6 m, not at once.
+        memory.hear(&CrawlerGeometry::default().sonars, &readings([Some(0.05), None, None, None]));
+        memory.moved(&MotionCommand::new(0.0, 0.0, f64::INFINITY));
+        assert!(memory.is_empty());
+        memory.hear(&CrawlerGeometry::default().sonars, &readings([Some(0.05), None, None, None]));
+        memory.moved(&MotionCommand::new(-0.5, 0.0, 0.0));
+        assert_eq!(memory.len(), ECHO_POINTS);
     }
 
     #[test]

@@ -473,6 +473,14 @@ impl Explorer {
         self.collision = true;
     }
 
+    /// The robot was moved, or the world changed, outside the explorer's commands (a user's
+    /// teleoperation, a door opened in the simulator): the echoes its sonar stop remembers, carried
+    /// along by its own commands ([`ExploreConfig::echo_memory_m`]), no longer hold and are
+    /// forgotten.
+    pub fn forget_echoes(&mut self) {
+        self.sonar_stop.forget_remembered();
+    }
+
     /// Hands the explorer the sonar readings taken at `pose` (one per mount) for its sonar stop
     /// ([`ExploreConfig::sonar_stop_m`]); call it before each [`Explorer::next_command`]. The
     /// readings serve that one decision: without a call before the next, the stop hears nothing.
@@ -643,6 +651,11 @@ impl Explorer {
     /// traversable while on the trail.
     pub fn inflated(&self) -> Option<&InflatedGrid> {
         self.inflated.as_ref()
+    }
+
+    /// The sonar stop, with the echoes it remembers.
+    pub fn sonar_stop(&self) -> &SonarStop {
+        &self.sonar_stop
     }
 
     /// The cells the estimated pose has stood on so far.

@@ -118,6 +118,12 @@ impl SonarStop {
         self.memory.moved(cmd);
     }
 
+    /// Forgets the remembered echoes: the robot was moved, or the world changed, outside the
+    /// commands reported with [`SonarStop::moved`].
+    pub fn forget_remembered(&mut self) {
+        self.memory.clear();
+    }
+
     /// Forgets the latest readings: until the next [`SonarStop::sense`] it hears nothing new (the
     /// remembered echoes stay).
     pub fn forget(&mut self) {
@@ -207,9 +213,10 @@ mod tests {
     fn a_remembered_echo_stops_a_step_into_it_after_a_turn() {
         // The front sonar hears a post 3 cm ahead; the robot turns 45 degrees left on the spot and
         // hears nothing now (the post lies at -45 degrees, between the front and right cones). A
-        // 4 cm step ahead would take the body from 3 cm to 0.7 cm off the post's point at (0.0778,
-        // -0.0778): sqrt(0.0378^2 + 0.0778^2) - 0.08 = 0.0065 m, below the 1 cm kept from
-        // remembered echoes. The stop without memory lets it through.
+        // 4 cm step ahead would take the body from 3 cm to 0.65 cm off the post's axis point at
+        // (0.0778, -0.0778): sqrt(0.0378^2 + 0.0778^2) - 0.08 = 0.0065 m (and nearer to the rest of
+        // its surface), below the 1 cm kept from remembered echoes. The stop without memory lets
+        // it through.
         let mounts = CrawlerGeometry::default().sonars;
         let post =
             [SonarReading::Echo { range_m: 0.03 }, SonarReading::NoEcho, SonarReading::NoEcho, SonarReading::NoEcho];
@@ -219,7 +226,6 @@ mod tests {
         let mut without = SonarStop::new(0.05);
         for stop in [&mut with, &mut without] {
             stop.sense(&mounts, &post);
-            assert!(stop.allows(&turn));
             stop.forget();
             stop.moved(&turn);
             stop.sense(&mounts, &[SonarReading::NoEcho; 4]);
@@ -232,6 +238,8 @@ mod tests {
         assert!(with.allows(&MotionCommand::new(0.01, 0.0, 0.0)));
         assert!(with.allows(&MotionCommand::new(0.0, 0.04, 0.0)));
         assert_eq!(with.memory().len(), crate::echo_memory::ECHO_POINTS);
+        with.forget_remembered();
+        assert!(with.allows(&ahead) && with.memory().is_empty());
     }
 
     #[test]

@@ -325,6 +325,14 @@ impl SimApp {
         Ok(())
     }
 
+    /// The crawler moved, or the world changed, outside the explorer's commands: the echoes its
+    /// sonar stop remembers no longer hold.
+    fn forget_remembered_echoes(&mut self) {
+        if let Driver::Explore(explorer) = &mut self.driver {
+            explorer.forget_echoes();
+        }
+    }
+
     /// Moves the crawler without sensing or filtering (see the module doc).
     fn unmeasured_move(&mut self, command: MotionCommand) {
         let outcome = self.crawler().execute(command);
@@ -386,6 +394,7 @@ impl SimApp {
                 } else {
                     self.unmeasured_move(command);
                 }
+                self.forget_remembered_echoes();
             }
             UserEvent::RunTrajectory(choice) => {
                 let trajectory = match choice {
@@ -443,6 +452,7 @@ impl SimApp {
                     Some(open) => {
                         self.crawler().world_mut().set_door_open(&id, !open)?;
                         self.readings_stale = true;
+                        self.forget_remembered_echoes();
                         self.snapshot.status = format!("door {id} {}", if open { "closed" } else { "opened" });
                         self.record_world_edit(WorldEdit::Door { id, open: !open })?;
                     }
@@ -452,6 +462,7 @@ impl SimApp {
             UserEvent::MoveObstacle { id, x_m, y_m } => {
                 if self.move_obstacle(&id, x_m, y_m) {
                     self.readings_stale = true;
+                    self.forget_remembered_echoes();
                     self.record_world_edit(WorldEdit::Obstacle { id, x_m, y_m })?;
                 }
             }
@@ -818,6 +829,33 @@ mod tests {
         let e = &report_in(&folder)["exploration"];
         assert_eq!((&e["stop_reason"], &e["steps_over_trail"]), (&GOAL_ARRIVED.into(), &0.into()), "{e}");
         assert!(e["explored_fraction"].as_f64().unwrap() > 0.0 && e["coverage"] == serde_json::json!([]), "{e}");
+    }
+
+    /// The explorer's sonar stop remembers echoes in the body frame its own commands carry; a move
+    /// by hand, or a world edit, leaves them in the wrong place (or wrong), so they are forgotten.
+    #[test]
+    fn a_move_by_hand_or_a_world_edit_forgets_the_remembered_echoes() {
+        let mut app = SimApp::new(explore_plan(1000), None, None, None, Vec::new()).unwrap();
+        let remembered = |app: &SimApp| match &app.driver {
+            Driver::Explore(e) => e.sonar_stop().memory().len(),
+            _ => panic!("not exploring"),
+        };
+        let hear_something = |app: &mut SimApp| {
+            while remembered(app) == 0 {
+                assert!(app.advance().unwrap(), "the explorer stopped: {}", app.snapshot.status);
+                assert!(app.session.commands.len() < 1000, "no echo within 0.25 m");
+            }
+        };
+        hear_something(&mut app);
+        app.apply(UserEvent::Teleop { command: MotionCommand::new(0.0, 0.0, 0.26), measure: false }).unwrap();
+        assert_eq!(remembered(&app), 0);
+        hear_something(&mut app);
+        app.apply(UserEvent::Teleop { command: MotionCommand::new(0.0, 0.0, 0.26), measure: true }).unwrap();
+        assert_eq!(remembered(&app), 0);
+        hear_something(&mut app);
+        let door = app.crawler().world().doors().first().expect("the embedded world has a door").id.clone();
+        app.apply(UserEvent::ToggleDoor(door)).unwrap();
+        assert_eq!(remembered(&app), 0);
     }
 
     #[test]
