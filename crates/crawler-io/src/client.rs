@@ -113,6 +113,31 @@ impl Link for TcpStream {
     }
 }
 
+/// What a [`RemoteCrawler`] holds between closing its link and opening the next one: every
+/// read and write fails as not connected, so a failed reconnect leaves a clear error behind.
+struct ClosedLink;
+
+impl Read for ClosedLink {
+    fn read(&mut self, _: &mut [u8]) -> io::Result<usize> {
+        Err(io::ErrorKind::NotConnected.into())
+    }
+}
+
+impl Write for ClosedLink {
+    fn write(&mut self, _: &[u8]) -> io::Result<usize> {
+        Err(io::ErrorKind::NotConnected.into())
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        Err(io::ErrorKind::NotConnected.into())
+    }
+}
+
+impl Link for ClosedLink {
+    fn set_deadline(&mut self, _: Duration) -> io::Result<()> {
+        Ok(())
+    }
+}
+
 impl Link for Box<dyn SerialPort> {
     fn set_deadline(&mut self, timeout: Duration) -> io::Result<()> {
         self.set_timeout(timeout.max(Duration::from_millis(1))).map_err(io::Error::from)
@@ -251,7 +276,12 @@ impl RemoteCrawler {
 
     /// Closes the link and opens it again with the same handshake. The sequence counter and a
     /// move still pending are kept, so [`RemoteCrawler::resume_move`] can finish that move.
+    ///
+    /// The old link is closed before the new one is opened: the bridge (and `emulate --listen`)
+    /// serve one client at a time and answer `ERR busy` to a second one, and a serial port is
+    /// opened exclusively.
     pub fn reconnect(&mut self) -> Result<()> {
+        self.link = Box::new(ClosedLink);
         self.link = open(&self.endpoint, &self.timeouts)?;
         self.reader.clear();
         self.stale = false;

@@ -261,6 +261,71 @@ fn token_handshake_with_a_bridge_like_server() {
     assert!(matches!(RemoteCrawler::connect_tcp(addr, None, fast()), Err(ClientError::Handshake(_))));
 }
 
+/// A one-client server like the bridge, strict about overlap: when a connection arrives while
+/// the previous one is still open, the newcomer gets `ERR busy` and is closed. Each connection is
+/// served by its own thread, so the check runs the moment a connection is accepted.
+fn strict_one_client_server() -> std::net::SocketAddr {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap();
+    let emulator = Arc::new(std::sync::Mutex::new(Emulator::new(Corridor::default(), "test-fw")));
+    thread::spawn(move || {
+        let mut previous: Option<std::net::TcpStream> = None;
+        for stream in listener.incoming() {
+            let Ok(mut s) = stream else { return };
+            let old_open = previous.as_ref().is_some_and(|old| {
+                old.set_nonblocking(true).unwrap();
+                let open = !matches!(old.peek(&mut [0u8; 1]), Ok(0));
+                old.set_nonblocking(false).unwrap();
+                open
+            });
+            if old_open {
+                let _ = s.write_all(b"ERR busy another client is connected\n");
+                continue;
+            }
+            previous = Some(s.try_clone().unwrap());
+            let e = emulator.clone();
+            thread::spawn(move || {
+                let mut r = BufReader::new(s);
+                let mut line = String::new();
+                loop {
+                    line.clear();
+                    match r.read_line(&mut line) {
+                        Ok(0) => return,
+                        Ok(_) => {}
+                        // The accept loop's peek can make a read find the socket non-blocking.
+                        Err(err) if err.kind() == std::io::ErrorKind::WouldBlock => {
+                            thread::sleep(Duration::from_millis(1));
+                            continue;
+                        }
+                        Err(_) => return,
+                    }
+                    let reply = e.lock().unwrap().handle_line(line.as_bytes());
+                    if let Some(reply) = reply
+                        && r.get_mut().write_all(reply.as_bytes()).is_err()
+                    {
+                        return;
+                    }
+                }
+            });
+        }
+    });
+    addr
+}
+
+#[test]
+fn reconnect_closes_the_old_link_before_opening_the_new_one() {
+    // Opening the new link first raced the server's accept against the old link's close and got
+    // `ERR busy` from time to time (once in CI); the strict server sees every overlap.
+    let addr = strict_one_client_server();
+    let mut c = RemoteCrawler::connect_tcp(addr, None, fast()).unwrap();
+    for i in 0..300 {
+        if let Err(e) = c.reconnect() {
+            panic!("reconnect {i}: {e}");
+        }
+        assert!(!c.move_by(&MotionCommand::new(0.01, 0.0, 0.0)).unwrap().collided);
+    }
+}
+
 #[test]
 fn reconnect_and_resume_a_move_without_running_it_twice() {
     let (addr, stop, h) = emulator_on_tcp();
