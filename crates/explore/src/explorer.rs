@@ -84,7 +84,8 @@ pub struct ExploreConfig {
     /// When no frontier can be reached, turn on the spot this many times (each `pid.max_turn_rad`)
     /// before stopping: the sonars look again at what blocks the way (default 24, a full turn).
     /// The same bound ends a run whose translations the sonar stop refuses this many times in a
-    /// row (`StopReason::SonarBlocked`).
+    /// row (`StopReason::SonarBlocked`); when remembered or refused echoes took part, they are
+    /// first forgotten once and the count starts again, so the stop rests on the latest readings.
     pub blocked_look_arounds: u32,
     /// When no frontier can be reached, frontiers whose unexplored region behind them is enclosed
     /// and smaller than this are pockets, not unexplored space (default 200 cells, 0.5 m2 at 5 cm):
@@ -272,8 +273,9 @@ pub enum StopReason {
     /// it over cells that lean free.
     Trapped,
     /// The sonar stop refused every translation for a whole turn on the spot
-    /// (`blocked_look_arounds` decisions in a row): the sonars hear obstacles wherever the plans
-    /// lead, which the map does not show where the estimate puts them.
+    /// (`blocked_look_arounds` decisions in a row, counted again after forgetting the remembered
+    /// echoes): the sonars hear obstacles wherever the plans lead, which the map does not show
+    /// where the estimate puts them.
     SonarBlocked {
         /// Decisions in a row whose translation was refused.
         refusals: u32,
@@ -411,6 +413,9 @@ pub struct Explorer {
     /// Remembered echoes that refused a step, as cells of the map with the step they did it at:
     /// obstacles for the planner ([`ExploreConfig::refused_echo_steps`]).
     refused_echoes: Vec<(Cell, u64)>,
+    /// True once the remembered and refused echoes have been forgotten to listen afresh before a
+    /// `SonarBlocked` stop; reset by the next translation that gets through.
+    relistened: bool,
     /// The estimated pose and the map's cells of the current decision.
     frame: Option<(Pose2, slam_core::CellGeometry)>,
     /// The cells the estimated pose has stood on.
@@ -454,6 +459,7 @@ impl Explorer {
             refusals_in_a_row: 0,
             refused_now: false,
             refused_echoes: Vec::new(),
+            relistened: false,
             frame: None,
             trail: Trail::new(),
             on_trail: false,
@@ -491,8 +497,17 @@ impl Explorer {
     /// The next command from the estimated `map` and `pose`, or the reason to stop.
     pub fn next_command(&mut self, map: &OccupancyGrid, pose: &Pose2) -> ExploreDecision {
         if self.stopped.is_none() && self.refusals_in_a_row >= self.config.blocked_look_arounds.max(1) {
-            self.sonar_stop.forget();
-            return self.stop(StopReason::SonarBlocked { refusals: self.refusals_in_a_row });
+            // A remembered echo that no reading can clear any more (beside the front cone, or a
+            // random echo) can refuse every way out; forget them once and listen afresh.
+            if !self.relistened && (!self.sonar_stop.memory().is_empty() || !self.refused_echoes.is_empty()) {
+                self.sonar_stop.forget_remembered();
+                self.refused_echoes.clear();
+                self.refusals_in_a_row = 0;
+                self.relistened = true;
+            } else {
+                self.sonar_stop.forget();
+                return self.stop(StopReason::SonarBlocked { refusals: self.refusals_in_a_row });
+            }
         }
         self.refused_now = false;
         let decision = self.decide(map, pose);
@@ -505,6 +520,7 @@ impl Explorer {
             self.refusals_in_a_row += 1;
         } else if matches!(decision, ExploreDecision::Move(cmd) if cmd.dx_m != 0.0 || cmd.dy_m != 0.0) {
             self.refusals_in_a_row = 0;
+            self.relistened = false;
         }
         decision
     }

@@ -680,7 +680,7 @@ fn translations_refused_for_a_whole_turn_stop_the_run_as_sonar_blocked() {
                         pose = cmd.apply(&pose);
                     }
                     turns += 1;
-                    assert!(turns <= 100, "no stop after {turns} turns");
+                    assert!(turns <= 400, "no stop after {turns} turns");
                 }
                 ExploreDecision::Stop(reason) => break reason,
             }
@@ -690,11 +690,13 @@ fn translations_refused_for_a_whole_turn_stop_the_run_as_sonar_blocked() {
     assert_eq!(boxed_in_run(latest_only.clone(), false), (StopReason::SonarBlocked { refusals: 24 }, 24, 24));
     // With it (the default), each refused escape leaves the echo it ran into in the planning
     // snapshot, so the next escape heads elsewhere and the robot turns to it first (the pose
-    // follows the turns here, or it would never face the new way out): more turns, the same stop
-    // after 24 refusals.
+    // follows the turns here, or it would never face the new way out): more turns. After 24
+    // refusals in a row the explorer does not stop yet, since the memory alone may have blocked
+    // it: it forgets the remembered and refused echoes once and listens afresh. The readings
+    // refuse another full turn, and only then does it stop: 48 refusals in all, 24 in a row.
     let (reason, turns, refusals) = boxed_in_run(ExploreConfig::default(), true);
-    assert_eq!((reason, refusals), (StopReason::SonarBlocked { refusals: 24 }, 24));
-    assert!(turns > 24, "{turns}");
+    assert_eq!((reason, refusals), (StopReason::SonarBlocked { refusals: 24 }, 48));
+    assert!(turns > 48, "{turns}");
     // Without the memory, the readings serve one decision only: without new ones the same
     // explorer escapes east at once.
     let mut explorer = Explorer::new(latest_only);
