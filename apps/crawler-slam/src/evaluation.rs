@@ -92,6 +92,7 @@ pub fn evaluate<S: CrawlerSource>(
                 map_recall: score.recall,
                 free_space_mapped: world.map(|_| free_fraction(best_map, &reachable)),
                 mean_n_eff: track.n_eff.iter().fold(0.0, |a, b| a + b) / steps,
+                imu_bias_rad_per_step: track.filter.imu_bias_rad_per_step(),
                 ms_per_step: track.step_time().as_secs_f64() * 1e3 / steps,
             }
         })

@@ -194,6 +194,8 @@ impl FilterConfig {
             check(nonneg(v), n, v, "must be non-negative")?;
         }
         check(nonneg(self.imu.yaw_sigma_rad), "imu.yaw_sigma_rad", self.imu.yaw_sigma_rad, "must be non-negative")?;
+        let gain = self.imu.bias_gain;
+        check((0.0..=1.0).contains(&gain), "imu.bias_gain", gain, "must lie in 0..=1")?;
         let u = &self.map_update;
         check(nonneg(u.min_travel_m), "map_update.min_travel_m", u.min_travel_m, "must be non-negative")?;
         check(nonneg(u.min_rotation_rad), "map_update.min_rotation_rad", u.min_rotation_rad, "must be non-negative")?;
@@ -320,9 +322,11 @@ impl ParticleFilter {
             SensorModelKind::Beam => SensorModel::Beam(BeamModel::new(&config.beam)),
         };
         let particle = Particle { pose: start, log_weight: -(n as f64).ln(), map: OccupancyGrid::new(&config.grid) };
+        let mut imu = ImuFusion::new(&config.imu);
+        imu.observe_estimate(start.yaw_rad);
         Ok(Self {
             motion: MotionModel::new(&config.motion),
-            imu: ImuFusion::new(&config.imu),
+            imu,
             inverse_sonar: InverseSonarModel::new(&config.inverse_sonar),
             sensor_model,
             particles: vec![particle.clone(); n],
@@ -360,6 +364,7 @@ impl ParticleFilter {
         let map_updated = self.map_update_due(motion);
         self.weight_and_update(sonar, map_updated);
         let (estimate, n_eff, best) = self.summarize();
+        self.imu.observe_estimate(estimate.mean.yaw_rad);
         let resampled = self.resample_if_needed(n_eff);
         let best_index = if resampled { self.indices.iter().position(|&i| i == best).unwrap_or(0) } else { best };
         let summary = StepSummary { estimate, n_eff, resampled, best_index, map_updated };
@@ -474,6 +479,11 @@ impl ParticleFilter {
     fn update_maps(&mut self, sonar: &[SonarReading]) {
         let (model, mounts, pool) = (&self.inverse_sonar, &self.geometry.sonars, &self.pool);
         self.particles.par_iter_mut().for_each(|p| p.integrate(model, mounts, sonar, pool));
+    }
+
+    /// The IMU bias the filter has estimated so far, radians per step ([`ImuFusion`]).
+    pub fn imu_bias_rad_per_step(&self) -> f64 {
+        self.imu.bias_rad_per_step()
     }
 
     /// The particles.
@@ -683,6 +693,26 @@ mod tests {
             assert!(resamplings >= 30 && repeated_parents >= 30, "{model:?}: {resamplings} resamplings");
             assert_eq!(skipped_updates > 20, min_travel_m > 0.0, "{model:?}: {skipped_updates} steps without update");
         }
+    }
+
+    /// With the bias estimate on and readings that correct nothing (no echo anywhere, so the
+    /// weights stay equal), the filter turns with the IMU and learns no bias from a real turn;
+    /// a step's correction is measured against the rotation it was given, not against none.
+    #[test]
+    fn a_turn_the_sensors_do_not_dispute_is_no_imu_bias() {
+        let mut config = FilterConfig { particles: 100, ..FilterConfig::default() };
+        config.imu.bias_gain = 5e-3;
+        let mut f = ParticleFilter::new(config, CrawlerGeometry::default(), Pose2::default(), 5).unwrap();
+        let turn = [ImuReading::DeltaYaw { dyaw_rad: 0.01 }];
+        let mut estimate = Pose2::default();
+        for _ in 0..200 {
+            estimate = f.step(&MotionCommand::new(0.0, 0.0, 0.01), &turn, &[SonarReading::NoEcho; 4]).estimate.mean;
+        }
+        // Each correction is the mean of 100 rotation noises (sigma 0.002 / 10 = 2e-4): the bias
+        // estimate stays within a few 1e-5 of 0. Measured against the previous yaw alone, each
+        // turn of 0.01 would count as a correction, and the estimate would run to its bound.
+        assert!(f.imu_bias_rad_per_step().abs() < 5e-5, "{}", f.imu_bias_rad_per_step());
+        assert!((estimate.yaw_rad - 2.0).abs() < 0.02, "{}", estimate.yaw_rad);
     }
 
     /// Resampling gives each new particle its parent's pose and map, cell for cell, whether it
