@@ -58,6 +58,9 @@ pub struct SummaryRow {
     pub free_space_mapped: Option<f64>,
     /// Mean N_eff.
     pub mean_n_eff: f64,
+    /// The IMU bias estimated by the end, radians per step (0 in summaries made before it).
+    #[serde(default)]
+    pub imu_bias_rad_per_step: f64,
     /// Mean milliseconds per filter step (timing).
     pub ms_per_step: f64,
 }
@@ -93,13 +96,14 @@ impl SummaryRow {
                 map_f1: f.map_f1,
                 free_space_mapped: f.free_space_mapped,
                 mean_n_eff: f.mean_n_eff,
+                imu_bias_rad_per_step: f.imu_bias_rad_per_step,
                 ms_per_step: f.ms_per_step,
             })
             .collect()
     }
 
     /// The metrics that are aggregated, by name.
-    fn metrics(&self) -> [(&'static str, Option<f64>); 16] {
+    fn metrics(&self) -> [(&'static str, Option<f64>); 17] {
         [
             ("dr_ate_rmse_m", Some(self.dr_ate_rmse_m)),
             ("ate_rmse_m", Some(self.ate_rmse_m)),
@@ -116,6 +120,7 @@ impl SummaryRow {
             ("map_recall", Some(self.map_recall)),
             ("free_space_mapped", self.free_space_mapped),
             ("mean_n_eff", Some(self.mean_n_eff)),
+            ("imu_bias_rad_per_step", Some(self.imu_bias_rad_per_step)),
             ("ms_per_step", Some(self.ms_per_step)),
         ]
     }
@@ -311,6 +316,7 @@ mod tests {
             map_f1: 0.5,
             free_space_mapped: None,
             mean_n_eff: 10.0,
+            imu_bias_rad_per_step: 0.0,
             ms_per_step: 1.0,
         }
     }

@@ -76,6 +76,7 @@ fn report_has_the_documented_fields_and_is_reproducible_across_thread_counts() {
         "mse_y_m2",
         "heading_rmse_rad",
         "map_f1",
+        "imu_bias_rad_per_step",
         "ms_per_step",
     ] {
         assert!(f.get(key).is_some(), "missing filters[].{key}");
@@ -83,6 +84,19 @@ fn report_has_the_documented_fields_and_is_reproducible_across_thread_counts() {
     assert_eq!(f["model"], "beam");
     assert_eq!(f["particles"], 20);
     assert_eq!(without_timings(one), without_timings(two));
+}
+
+#[test]
+fn the_imu_bias_estimate_is_set_by_the_spec_and_reported() {
+    // With the estimate on, the filter's corrections move it (within its bound, one
+    // `yaw_sigma_rad` per step); off (the default), it reports 0. Whether it settles on the
+    // simulated IMU's 1e-4 rad per step takes thousands of steps (docs/experiments.md).
+    let args = |spec: &'static str| ["sim", "--headless", "--steps", "200", "--seed", "2", "--filter", spec];
+    let on = report(&args("likelihood-field:30,imu_bias_gain=0.01"), None);
+    let bias = on["filters"][0]["imu_bias_rad_per_step"].as_f64().unwrap();
+    assert!(bias != 0.0 && bias.abs() <= 0.002, "{bias}");
+    let off = report(&args("likelihood-field:30"), None);
+    assert_eq!(off["filters"][0]["imu_bias_rad_per_step"].as_f64(), Some(0.0));
 }
 
 #[test]

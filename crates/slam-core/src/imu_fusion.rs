@@ -4,8 +4,9 @@
 //! A gyro's heading drifts at its bias rate, and a filter that takes every rotation from it drifts
 //! with it: the map, built from the drifting estimate, turns along, and only walls seen again
 //! pull the estimate back. [`ImuFusion`] can therefore also estimate the bias, as a constant rate
-//! per step (`bias_gain`, off by default): after each step it compares the filter's yaw with the yaw it predicted from
-//! the corrected IMU rotation, and moves the bias estimate by `bias_gain` times that correction.
+//! per step (`bias_gain`, off by default): after each step it compares the filter's yaw with the
+//! yaw it predicted from the corrected IMU rotation, and moves the bias estimate by `bias_gain`
+//! times that correction.
 //! This is the integral term of a PI loop whose proportional term is the filter itself: the bias
 //! estimate settles where the sensor model no longer has to correct the IMU on average.
 
