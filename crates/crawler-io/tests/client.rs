@@ -101,6 +101,10 @@ fn pty_session_against_the_emulator() {
     // The pty can be reopened.
     let mut c = RemoteCrawler::connect_serial(&path, 115_200, fast()).unwrap();
     assert_eq!(c.status().unwrap().steps, 2);
+    // A reconnect closes the port before opening it again: serialport opens it exclusively, so
+    // opening first fails every time.
+    c.reconnect().unwrap();
+    assert_eq!(c.status().unwrap().steps, 2);
     drop(c);
     stop.store(true, Ordering::Relaxed);
     let e = h.join().unwrap().unwrap();
@@ -263,8 +267,11 @@ fn token_handshake_with_a_bridge_like_server() {
 
 /// A one-client server like the bridge, strict about overlap: when a connection arrives while
 /// the previous one is still open, the newcomer gets `ERR busy` and is closed. Each connection is
-/// served by its own thread, so the check runs the moment a connection is accepted.
+/// served by its own thread, so the check runs the moment a connection is accepted. The check
+/// peeks at the previous connection without blocking, which makes its socket non-blocking for a
+/// moment: the serving thread retries what that interrupts.
 fn strict_one_client_server() -> std::net::SocketAddr {
+    use std::io::ErrorKind::WouldBlock;
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
     let addr = listener.local_addr().unwrap();
     let emulator = Arc::new(std::sync::Mutex::new(Emulator::new(Corridor::default(), "test-fw")));
@@ -274,7 +281,11 @@ fn strict_one_client_server() -> std::net::SocketAddr {
             let Ok(mut s) = stream else { return };
             let old_open = previous.as_ref().is_some_and(|old| {
                 old.set_nonblocking(true).unwrap();
-                let open = !matches!(old.peek(&mut [0u8; 1]), Ok(0));
+                // Open: nothing to read yet, or unread bytes; closed: end of file or an error.
+                let open = match old.peek(&mut [0u8; 1]) {
+                    Ok(n) => n > 0,
+                    Err(e) => e.kind() == WouldBlock,
+                };
                 old.set_nonblocking(false).unwrap();
                 open
             });
@@ -286,24 +297,28 @@ fn strict_one_client_server() -> std::net::SocketAddr {
             let e = emulator.clone();
             thread::spawn(move || {
                 let mut r = BufReader::new(s);
-                let mut line = String::new();
+                let mut line = Vec::new();
                 loop {
-                    line.clear();
-                    match r.read_line(&mut line) {
+                    // A read cut short keeps what it read in `line`.
+                    match r.read_until(b'\n', &mut line) {
                         Ok(0) => return,
-                        Ok(_) => {}
-                        // The accept loop's peek can make a read find the socket non-blocking.
-                        Err(err) if err.kind() == std::io::ErrorKind::WouldBlock => {
+                        Ok(_) if line.ends_with(b"\n") => {}
+                        Ok(_) => continue,
+                        Err(err) if err.kind() == WouldBlock => {
                             thread::sleep(Duration::from_millis(1));
                             continue;
                         }
                         Err(_) => return,
                     }
-                    let reply = e.lock().unwrap().handle_line(line.as_bytes());
-                    if let Some(reply) = reply
-                        && r.get_mut().write_all(reply.as_bytes()).is_err()
-                    {
-                        return;
+                    let reply = e.lock().unwrap().handle_line(&line);
+                    line.clear();
+                    let mut out = reply.unwrap_or_default().into_bytes();
+                    while !out.is_empty() {
+                        match r.get_mut().write(&out) {
+                            Ok(n) => drop(out.drain(..n)),
+                            Err(err) if err.kind() == WouldBlock => thread::sleep(Duration::from_millis(1)),
+                            Err(_) => return,
+                        }
                     }
                 }
             });
@@ -315,7 +330,9 @@ fn strict_one_client_server() -> std::net::SocketAddr {
 #[test]
 fn reconnect_closes_the_old_link_before_opening_the_new_one() {
     // Opening the new link first raced the server's accept against the old link's close and got
-    // `ERR busy` from time to time (once in CI); the strict server sees every overlap.
+    // `ERR busy` from time to time (once in CI). The strict server sees an overlap whenever its
+    // check runs before the old close: with the old order, 5 of 6 runs of this test failed. Over
+    // the pty the old order fails every time (`pty_session_against_the_emulator`).
     let addr = strict_one_client_server();
     let mut c = RemoteCrawler::connect_tcp(addr, None, fast()).unwrap();
     for i in 0..300 {

@@ -84,8 +84,9 @@ pub struct ExploreConfig {
     /// When no frontier can be reached, turn on the spot this many times (each `pid.max_turn_rad`)
     /// before stopping: the sonars look again at what blocks the way (default 24, a full turn).
     /// The same bound ends a run whose translations the sonar stop refuses this many times in a
-    /// row (`StopReason::SonarBlocked`); when remembered or refused echoes took part, they are
-    /// first forgotten once and the count starts again, so the stop rests on the latest readings.
+    /// row (`StopReason::SonarBlocked`); when echoes are remembered or refused ones stand in the
+    /// plan, they are first forgotten once and the count starts again (the memory fills again
+    /// from the readings of the second turn).
     pub blocked_look_arounds: u32,
     /// When no frontier can be reached, frontiers whose unexplored region behind them is enclosed
     /// and smaller than this are pockets, not unexplored space (default 200 cells, 0.5 m2 at 5 cm):

@@ -6,7 +6,7 @@
 //! pull the estimate back. [`ImuFusion`] can therefore also estimate the bias, as a constant rate
 //! per step (`bias_gain`, off by default): after each step it compares the filter's yaw with the
 //! yaw it predicted from the corrected IMU rotation, and moves the bias estimate by `bias_gain`
-//! times that correction.
+//! times that correction, against its sign.
 //! This is the integral term of a PI loop whose proportional term is the filter itself: the bias
 //! estimate settles where the sensor model no longer has to correct the IMU on average.
 
@@ -26,8 +26,9 @@ pub struct ImuFusionConfig {
     /// readings, whose errors do accumulate, set it to the reading noise.
     pub yaw_sigma_rad: f64,
     /// Gain of the IMU bias estimate (the module doc): the share of each step's yaw correction by
-    /// the sensor model that is taken as bias; 1 / gain is its time constant in steps. 0 (the
-    /// default) turns the estimate off; 5e-4 is the value measured in docs/experiments.md.
+    /// the sensor model that is taken as bias; about 1 / gain steps is its time constant when the
+    /// sensor model holds the yaw. 0 (the default) turns the estimate off; 5e-4 is the value
+    /// measured in docs/experiments.md.
     pub bias_gain: f64,
 }
 
