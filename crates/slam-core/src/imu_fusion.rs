@@ -120,7 +120,8 @@ impl ImuFusion {
             && gain > 0.0
             && yaw_rad.is_finite()
         {
-            let sigma = self.config.yaw_sigma_rad;
+            // Not validated here (the filter's config is): a sigma below 0 or NaN counts as 0.
+            let sigma = self.config.yaw_sigma_rad.max(0.0);
             let limit = BIAS_CORRECTION_LIMIT_SIGMAS * sigma;
             let correction = angle_diff_rad(yaw_rad, before + rotation).clamp(-limit, limit);
             let bound = BIAS_LIMIT_SIGMAS * sigma;
