@@ -57,6 +57,15 @@ pub struct InverseSonarConfig {
     pub free_cone_fraction: f64,
     /// How far a no-echo reading clears along the axis, in metres (default 1.0; 0 disables).
     pub no_echo_clear_m: f64,
+    /// How far a no-echo reading clears when the same sonar heard no echo on the step before as
+    /// well, metres (default 1.0, as far as a lone one; capped at the sonar's range). A lone
+    /// no-echo may be a dropout in front of a wall, and clearing far would open the wall and the
+    /// space behind it; two in a row are rarely both dropouts (the simulated sonar drops 2 % of
+    /// its readings independently: 0.04 % for two), while walking past an open door, a cone that
+    /// fits through it hears nothing for several steps. Far clearing reopens doors that the arcs
+    /// of echoes from their frames closed. Keep it at `no_echo_clear_m` for sonars whose misses
+    /// come in runs (specular walls).
+    pub confirmed_no_echo_clear_m: f64,
     /// Share of `occupied_log_odds` that an arc cell gains when the map already holds it for
     /// free, below `known_free_log_odds` (0..=1, default 0.25; 1 gives every arc cell the same).
     /// The echo came from somewhere on the arc; a cell seen free again and again is the least
@@ -99,6 +108,7 @@ impl Default for InverseSonarConfig {
             arc_before_range_m: 0.0,
             free_cone_fraction: 1.0,
             no_echo_clear_m: 1.0,
+            confirmed_no_echo_clear_m: 1.0,
             known_free_arc_factor: 0.25,
             known_free_log_odds: -1.6,
             known_occupied_free_factor: 1.0,
@@ -122,9 +132,15 @@ pub struct InverseSonarModel {
     arc_beyond_m: f64,
     free_cone_fraction: f64,
     no_echo_clear_m: f64,
+    confirmed_no_echo_clear_m: f64,
 }
 
 impl InverseSonarModel {
+    /// How far a no-echo reading clears: farther when the sonar heard none before it either.
+    fn no_echo_reach_m(&self, no_echo_before: bool) -> f64 {
+        if no_echo_before { self.confirmed_no_echo_clear_m } else { self.no_echo_clear_m }
+    }
+
     /// Builds the model from its configuration.
     pub fn new(config: &InverseSonarConfig) -> Self {
         Self {
@@ -148,6 +164,7 @@ impl InverseSonarModel {
             arc_beyond_m: config.obstacle_depth_m - config.arc_before_range_m,
             free_cone_fraction: config.free_cone_fraction.clamp(0.0, 1.0),
             no_echo_clear_m: config.no_echo_clear_m,
+            confirmed_no_echo_clear_m: config.confirmed_no_echo_clear_m,
         }
     }
 
@@ -168,10 +185,26 @@ impl InverseSonarModel {
         reading: SonarReading,
         pool: &TilePool,
     ) {
+        self.integrate_after(grid, world_from_sensor, mount, reading, false, pool);
+    }
+
+    /// [`InverseSonarModel::integrate`] for a sonar whose previous reading is known:
+    /// `no_echo_before` tells that it heard no echo then either ([`SonarReading::is_no_echo`]), and
+    /// a no-echo reading then clears up to `confirmed_no_echo_clear_m` instead of
+    /// `no_echo_clear_m`.
+    pub fn integrate_after(
+        &self,
+        grid: &mut OccupancyGrid,
+        world_from_sensor: &Pose2,
+        mount: &SonarMount,
+        reading: SonarReading,
+        no_echo_before: bool,
+        pool: &TilePool,
+    ) {
         let echo_m = reading.range_m().filter(|&z| z < mount.max_range_m);
         let reach_m = match echo_m {
             Some(z) => z + self.arc_beyond_m,
-            None => self.no_echo_clear_m.min(mount.max_range_m),
+            None => self.no_echo_reach_m(no_echo_before).min(mount.max_range_m),
         };
         let pose_is_finite =
             [world_from_sensor.x_m, world_from_sensor.y_m, world_from_sensor.yaw_rad].iter().all(|v| v.is_finite());
@@ -600,6 +633,7 @@ mod tests {
             arc_before_range_m: 0.05,
             free_cone_fraction: 0.5,
             no_echo_clear_m: 0.6,
+            confirmed_no_echo_clear_m: 1.0,
             known_free_arc_factor: 0.25,
             known_free_log_odds: -0.8,
             known_occupied_free_factor: 0.5,
@@ -738,8 +772,34 @@ mod tests {
         assert_eq!(marked, 0, "a no-echo reading never marks a wall");
     }
 
+    /// Sensor at (0, 0.05) facing +x, 0.1 m cells: after a no-echo reading a second one clears
+    /// the axis cells to `confirmed_no_echo_clear_m` (1.0: centres 0.05 to 0.95 m), not 0.6 m,
+    /// capped at the sonar's range (0.8 m: centres to 0.75 m); an echo ignores the flag.
+    #[test]
+    fn a_no_echo_after_a_no_echo_clears_to_the_confirmed_distance() {
+        let (_, model, mount, pool) = setup();
+        let pose = Pose2::new(0.0, 0.05, 0.0);
+        let axis_after = |mount: &SonarMount, reading: SonarReading, before: bool| {
+            let mut g = OccupancyGrid::new(&GridConfig { resolution_m: 0.1, ..GridConfig::default() });
+            model.integrate_after(&mut g, &pose, mount, reading, before, &pool);
+            (0..12).map(|ix| g.log_odds(Cell::new(ix, 0))).collect::<Vec<_>>()
+        };
+        let cleared = |n: usize| (0..12).map(|ix| if ix < n { -0.5 } else { 0.0 }).collect::<Vec<f32>>();
+        assert_eq!(axis_after(&mount, SonarReading::NoEcho, false), cleared(6));
+        assert_eq!(axis_after(&mount, SonarReading::NoEcho, true), cleared(10));
+        let short = SonarMount { max_range_m: 0.8, ..mount };
+        assert_eq!(axis_after(&short, SonarReading::NoEcho, true), cleared(8));
+        let echo = SonarReading::Echo { range_m: 0.55 };
+        assert_eq!(axis_after(&mount, echo, true), axis_after(&mount, echo, false));
+        // An echo at or beyond the range is no echo.
+        assert!(SonarReading::Echo { range_m: 4.0 }.is_no_echo(4.0));
+        assert!(!SonarReading::Echo { range_m: 3.99 }.is_no_echo(4.0));
+        assert!(SonarReading::NoEcho.is_no_echo(4.0));
+    }
+
     /// The model's definition, cell by cell over a square around the sensor: the bounding box,
     /// the row spans and the tile-wise writes must give the very same grid.
+    #[allow(clippy::too_many_arguments)]
     fn reference_integrate(
         config: &InverseSonarConfig,
         model: &InverseSonarModel,
@@ -747,12 +807,14 @@ mod tests {
         pose: &Pose2,
         mount: &SonarMount,
         reading: SonarReading,
+        no_echo_before: bool,
         pool: &TilePool,
     ) {
         let echo_m = reading.range_m().filter(|&z| z < mount.max_range_m);
+        let clear_m = if no_echo_before { config.confirmed_no_echo_clear_m } else { config.no_echo_clear_m };
         let reach_m = match echo_m {
             Some(z) => z + model.arc_beyond_m,
-            None => model.no_echo_clear_m.min(mount.max_range_m),
+            None => clear_m.min(mount.max_range_m),
         };
         if reach_m <= 0.0 {
             return;
@@ -818,9 +880,11 @@ mod tests {
         let pool = TilePool::new(64);
         let (mut fast, mut slow) = (OccupancyGrid::new(&config), OccupancyGrid::new(&config));
         for _ in 0..passes {
+            let mut no_echo_before = false;
             for &reading in readings {
-                model.integrate(&mut fast, pose, mount, reading, &pool);
-                reference_integrate(model_config, &model, &mut slow, pose, mount, reading, &pool);
+                model.integrate_after(&mut fast, pose, mount, reading, no_echo_before, &pool);
+                reference_integrate(model_config, &model, &mut slow, pose, mount, reading, no_echo_before, &pool);
+                no_echo_before = reading.is_no_echo(mount.max_range_m);
             }
         }
         let g = CellGeometry::new(resolution_m);
@@ -847,7 +911,7 @@ mod tests {
             range in 0.0f64..4.5, no_echo in proptest::bool::ANY, longer_first_m in 0.0f64..1.0,
             opening_deg in 5.0f64..200.0, fraction in 0.0f64..=1.0, depth in 0.0f64..0.3,
             before_share in 0.0f64..=1.0,
-            clear in 0.0f64..3.0, passes in 1usize..=6, known_free in 0.0f64..=1.0,
+            clear in 0.0f64..3.0, confirmed_clear in 0.0f64..4.5, passes in 1usize..=6, known_free in 0.0f64..=1.0,
             known_free_below in -2.5f64..0.5, known_occupied in 0.0f64..=1.0,
             known_occupied_above in -0.5f64..4.0,
             resolution in proptest::sample::select(vec![0.025, 0.05, 0.1]),
@@ -857,6 +921,7 @@ mod tests {
                 obstacle_depth_m: depth,
                 arc_before_range_m: depth * before_share,
                 no_echo_clear_m: clear,
+                confirmed_no_echo_clear_m: confirmed_clear,
                 known_free_arc_factor: known_free,
                 known_free_log_odds: known_free_below,
                 known_occupied_free_factor: known_occupied,
@@ -870,7 +935,8 @@ mod tests {
             // (where `known_occupied_free_factor` acts). Up to six passes: 6 x 0.9 and 6 x -0.4 pass
             // the clamp limits 3.5 and -2. Openings of 180 degrees and more bound the rows by the
             // disc alone.
-            let readings = [SonarReading::Echo { range_m: range + longer_first_m }, reading];
+            // A no-echo reading comes twice: the second is confirmed.
+            let readings = [SonarReading::Echo { range_m: range + longer_first_m }, reading, reading];
             integrate_equals_the_reference(&config, &Pose2::new(x, y, yaw), &mount, &readings, resolution, passes)?;
         }
     }

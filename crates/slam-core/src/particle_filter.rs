@@ -172,6 +172,12 @@ impl FilterConfig {
         }
         check(nonneg(s.no_echo_clear_m), "inverse_sonar.no_echo_clear_m", s.no_echo_clear_m, "must be non-negative")?;
         check(
+            nonneg(s.confirmed_no_echo_clear_m),
+            "inverse_sonar.confirmed_no_echo_clear_m",
+            s.confirmed_no_echo_clear_m,
+            "must be non-negative",
+        )?;
+        check(
             s.known_free_log_odds < 0.0 && s.known_free_log_odds > g.min_log_odds,
             "inverse_sonar.known_free_log_odds",
             s.known_free_log_odds,
@@ -217,11 +223,19 @@ pub struct Particle {
 }
 
 impl Particle {
-    /// Integrates one reading per sonar, taken at this particle's pose, into its map.
-    fn integrate(&mut self, model: &InverseSonarModel, mounts: &[SonarMount], sonar: &[SonarReading], pool: &TilePool) {
-        for (mount, &reading) in mounts.iter().zip(sonar) {
+    /// Integrates one reading per sonar, taken at this particle's pose, into its map;
+    /// `no_echo_before[i]` tells whether sonar `i` heard no echo on the step before.
+    fn integrate(
+        &mut self,
+        model: &InverseSonarModel,
+        mounts: &[SonarMount],
+        sonar: &[SonarReading],
+        no_echo_before: &[bool],
+        pool: &TilePool,
+    ) {
+        for ((mount, &reading), &before) in mounts.iter().zip(sonar).zip(no_echo_before) {
             let world_from_sensor = self.pose.compose(&mount.robot_from_sensor);
-            model.integrate(&mut self.map, &world_from_sensor, mount, reading, pool);
+            model.integrate_after(&mut self.map, &world_from_sensor, mount, reading, before, pool);
         }
     }
 }
@@ -265,6 +279,9 @@ pub struct ParticleFilter {
     inverse_sonar: InverseSonarModel,
     /// Commanded travel and rotation since the maps last took in readings.
     since_map_update: (f64, f64),
+    /// Per sonar: whether its reading of the step before was no echo (for
+    /// `inverse_sonar.confirmed_no_echo_clear_m`; false before the first scan).
+    no_echo_before: Vec<bool>,
     last: Option<StepSummary>,
 }
 
@@ -295,6 +312,7 @@ impl Clone for ParticleFilter {
             sensor_model: self.sensor_model.clone(),
             inverse_sonar: self.inverse_sonar.clone(),
             since_map_update: self.since_map_update,
+            no_echo_before: self.no_echo_before.clone(),
             last: self.last,
         }
     }
@@ -324,6 +342,7 @@ impl ParticleFilter {
         let particle = Particle { pose: start, log_weight: -(n as f64).ln(), map: OccupancyGrid::new(&config.grid) };
         let mut imu = ImuFusion::new(&config.imu);
         imu.observe_estimate(start.yaw_rad);
+        let no_echo_before = vec![false; geometry.sonars.len()];
         Ok(Self {
             motion: MotionModel::new(&config.motion),
             imu,
@@ -343,6 +362,7 @@ impl ParticleFilter {
             seed,
             step: 0,
             since_map_update: (0.0, 0.0),
+            no_echo_before,
             last: None,
         })
     }
@@ -363,6 +383,7 @@ impl ParticleFilter {
         self.predict(motion, rotation);
         let map_updated = self.map_update_due(motion);
         self.weight_and_update(sonar, map_updated);
+        self.remember_no_echoes(sonar);
         let (estimate, n_eff, best) = self.summarize();
         self.imu.observe_estimate(estimate.mean.yaw_rad);
         let resampled = self.resample_if_needed(n_eff);
@@ -377,6 +398,7 @@ impl ParticleFilter {
     pub fn integrate_first_scan(&mut self, imu: &[ImuReading], sonar: &[SonarReading]) {
         self.imu.observe_reference(imu);
         self.update_maps(sonar);
+        self.remember_no_echoes(sonar);
     }
 
     /// Adds the step's commanded motion to the travel since the last map update, and tells (and
@@ -409,11 +431,11 @@ impl ParticleFilter {
     /// its map (the map as it was before the readings is what weights them).
     fn weight_and_update(&mut self, sonar: &[SonarReading], update_maps: bool) {
         let (model, mounts) = (&self.sensor_model, &self.geometry.sonars);
-        let (inverse_sonar, pool) = (&self.inverse_sonar, &self.pool);
+        let (inverse_sonar, pool, before) = (&self.inverse_sonar, &self.pool, &self.no_echo_before);
         self.particles.par_iter_mut().for_each(|p| {
             p.log_weight += model.scan_log_likelihood(&p.map, &p.pose, mounts, sonar);
             if update_maps {
-                p.integrate(inverse_sonar, mounts, sonar, pool);
+                p.integrate(inverse_sonar, mounts, sonar, before, pool);
             }
         });
         // Normalize with log-sum-exp, serially and in index order (deterministic).
@@ -478,7 +500,17 @@ impl ParticleFilter {
 
     fn update_maps(&mut self, sonar: &[SonarReading]) {
         let (model, mounts, pool) = (&self.inverse_sonar, &self.geometry.sonars, &self.pool);
-        self.particles.par_iter_mut().for_each(|p| p.integrate(model, mounts, sonar, pool));
+        let before = &self.no_echo_before;
+        self.particles.par_iter_mut().for_each(|p| p.integrate(model, mounts, sonar, before, pool));
+    }
+
+    /// Remembers which sonars heard no echo this step, for the next step's map update. Every
+    /// step counts, also one whose readings the maps skip (`map_update`): the flag is about the
+    /// sonar, not the map.
+    fn remember_no_echoes(&mut self, sonar: &[SonarReading]) {
+        for ((before, mount), i) in self.no_echo_before.iter_mut().zip(&self.geometry.sonars).zip(0..) {
+            *before = sonar.get(i).is_some_and(|r| r.is_no_echo(mount.max_range_m));
+        }
     }
 
     /// The IMU bias the filter has estimated so far, radians per step ([`ImuFusion`]).
@@ -713,6 +745,42 @@ mod tests {
         // turn of 0.01 would count as a correction, and the estimate would run to its bound.
         assert!(f.imu_bias_rad_per_step().abs() < 5e-5, "{}", f.imu_bias_rad_per_step());
         assert!((estimate.yaw_rad - 2.0).abs() < 0.02, "{}", estimate.yaw_rad);
+    }
+
+    /// A no-echo reading clears `no_echo_clear_m` alone and `confirmed_no_echo_clear_m` when the
+    /// same sonar heard nothing on the step before too; an echo in between starts the count again,
+    /// and so does the first scan's echo.
+    #[test]
+    fn a_second_no_echo_in_a_row_clears_farther() {
+        let mut config = FilterConfig { particles: 1, ..FilterConfig::default() };
+        config.inverse_sonar.no_echo_clear_m = 1.0;
+        config.inverse_sonar.confirmed_no_echo_clear_m = 3.0;
+        let front = SonarMount::default();
+        let geometry = CrawlerGeometry { radius_m: 0.08, sonars: vec![front] };
+        let mut f = ParticleFilter::new(config, geometry, Pose2::default(), 3).unwrap();
+        let stand = MotionCommand::new(0.0, 0.0, 0.0);
+        // Cells on the axis (the pose moves by the motion floor's millimetres only).
+        let at = |f: &ParticleFilter, x_m: f64| {
+            let map = &f.particles[0].map;
+            map.log_odds(map.geometry().cell_of(x_m, 0.0))
+        };
+        f.integrate_first_scan(&[], &[SonarReading::Echo { range_m: 0.5 }]);
+        f.step(&stand, &[], &[SonarReading::NoEcho]);
+        assert!(at(&f, 0.9) < 0.0);
+        assert_eq!(at(&f, 1.5), 0.0, "a lone no-echo after an echo clears 1 m");
+        f.step(&stand, &[], &[SonarReading::NoEcho]);
+        assert!(at(&f, 1.5) < 0.0 && at(&f, 2.9) < 0.0, "the second in a row clears 3 m");
+        assert_eq!(at(&f, 3.2), 0.0);
+        // An echo at the sonar's range counts as none: the next no-echo is the third in a row.
+        f.step(&stand, &[], &[SonarReading::Echo { range_m: 4.0 }]);
+        let before = at(&f, 2.0);
+        f.step(&stand, &[], &[SonarReading::NoEcho]);
+        assert!(at(&f, 2.0) < before);
+        // An echo starts the count again.
+        f.step(&stand, &[], &[SonarReading::Echo { range_m: 0.3 }]);
+        let before = at(&f, 2.0);
+        f.step(&stand, &[], &[SonarReading::NoEcho]);
+        assert_eq!(at(&f, 2.0), before, "a lone no-echo after an echo leaves 2 m alone");
     }
 
     /// Resampling gives each new particle its parent's pose and map, cell for cell, whether it

@@ -24,6 +24,12 @@ impl SonarReading {
             SonarReading::NoEcho => None,
         }
     }
+
+    /// True when nothing was heard within `max_range_m`: no echo, or one at or beyond the range
+    /// (the maps treat both alike).
+    pub fn is_no_echo(&self, max_range_m: f64) -> bool {
+        self.range_m().is_none_or(|z| z >= max_range_m)
+    }
 }
 
 /// Where a sonar sits on the robot and what it can sense.
