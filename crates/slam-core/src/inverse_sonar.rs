@@ -15,6 +15,10 @@
 //!   default 0; PR Table 9.2 centres it on `z`): the echo comes from the nearest surface in the
 //!   cone, and a centred band marks the free cell in front of it occupied whenever that cell's
 //!   centre lies within `depth / 2` of the surface, so every wall was drawn a cell into the room;
+//! - a no-echo reading clears only `no_echo_clear_m` (1 m): it may be a dropout in front of a wall.
+//!   A sonar's second no-echo in a row may clear farther (`confirmed_no_echo_clear_m`, unset by
+//!   default): walking past an open door to a deep room, the cone hears nothing through it for
+//!   several steps, while the echoes from the door's frames draw arcs across it;
 //! - free updates can be limited to the cone's axis (`free_cone_fraction`), for sonars that miss
 //!   walls seen at a glancing angle (specular reflection). The default clears the whole cone: the
 //!   simulated sonar returns the nearest echo inside its cone, so everything short of it is free.
@@ -58,14 +62,15 @@ pub struct InverseSonarConfig {
     /// How far a no-echo reading clears along the axis, in metres (default 1.0; 0 disables).
     pub no_echo_clear_m: f64,
     /// How far a no-echo reading clears when the same sonar heard no echo on the step before as
-    /// well, metres (default 1.0, as far as a lone one; capped at the sonar's range). A lone
-    /// no-echo may be a dropout in front of a wall, and clearing far would open the wall and the
-    /// space behind it; two in a row are rarely both dropouts (the simulated sonar drops 2 % of
-    /// its readings independently: 0.04 % for two), while walking past an open door, a cone that
-    /// fits through it hears nothing for several steps. Far clearing reopens doors that the arcs
-    /// of echoes from their frames closed. Keep it at `no_echo_clear_m` for sonars whose misses
-    /// come in runs (specular walls).
-    pub confirmed_no_echo_clear_m: f64,
+    /// well, metres, capped at the sonar's range (default: unset, as far as `no_echo_clear_m`). A
+    /// lone no-echo may be a dropout in front of a wall, and clearing far would open the wall and
+    /// the space behind it. Walking past an open door to a room deeper than the range, a cone that
+    /// fits through the door hears nothing for several steps in a row, while the echoes from the
+    /// door's frames draw arcs across it. The second of two may still be a dropout (2 % of the
+    /// simulated readings, independently): where a cone moves from an opening onto a wall, or
+    /// turns from open space to one. Leave it unset for sonars whose misses come in runs
+    /// (specular walls).
+    pub confirmed_no_echo_clear_m: Option<f64>,
     /// Share of `occupied_log_odds` that an arc cell gains when the map already holds it for
     /// free, below `known_free_log_odds` (0..=1, default 0.25; 1 gives every arc cell the same).
     /// The echo came from somewhere on the arc; a cell seen free again and again is the least
@@ -108,7 +113,7 @@ impl Default for InverseSonarConfig {
             arc_before_range_m: 0.0,
             free_cone_fraction: 1.0,
             no_echo_clear_m: 1.0,
-            confirmed_no_echo_clear_m: 1.0,
+            confirmed_no_echo_clear_m: None,
             known_free_arc_factor: 0.25,
             known_free_log_odds: -1.6,
             known_occupied_free_factor: 1.0,
@@ -164,7 +169,7 @@ impl InverseSonarModel {
             arc_beyond_m: config.obstacle_depth_m - config.arc_before_range_m,
             free_cone_fraction: config.free_cone_fraction.clamp(0.0, 1.0),
             no_echo_clear_m: config.no_echo_clear_m,
-            confirmed_no_echo_clear_m: config.confirmed_no_echo_clear_m,
+            confirmed_no_echo_clear_m: config.confirmed_no_echo_clear_m.unwrap_or(config.no_echo_clear_m),
         }
     }
 
@@ -189,9 +194,9 @@ impl InverseSonarModel {
     }
 
     /// [`InverseSonarModel::integrate`] for a sonar whose previous reading is known:
-    /// `no_echo_before` tells that it heard no echo then either ([`SonarReading::is_no_echo`]), and
-    /// a no-echo reading then clears up to `confirmed_no_echo_clear_m` instead of
-    /// `no_echo_clear_m`.
+    /// `no_echo_before` is whether that reading was no echo ([`SonarReading::is_no_echo`]); if
+    /// so, a no-echo reading clears up to `confirmed_no_echo_clear_m` (capped at the range)
+    /// instead of `no_echo_clear_m`.
     pub fn integrate_after(
         &self,
         grid: &mut OccupancyGrid,
@@ -201,7 +206,7 @@ impl InverseSonarModel {
         no_echo_before: bool,
         pool: &TilePool,
     ) {
-        let echo_m = reading.range_m().filter(|&z| z < mount.max_range_m);
+        let echo_m = reading.echo_within_m(mount.max_range_m);
         let reach_m = match echo_m {
             Some(z) => z + self.arc_beyond_m,
             None => self.no_echo_reach_m(no_echo_before).min(mount.max_range_m),
@@ -633,7 +638,7 @@ mod tests {
             arc_before_range_m: 0.05,
             free_cone_fraction: 0.5,
             no_echo_clear_m: 0.6,
-            confirmed_no_echo_clear_m: 1.0,
+            confirmed_no_echo_clear_m: Some(1.0),
             known_free_arc_factor: 0.25,
             known_free_log_odds: -0.8,
             known_occupied_free_factor: 0.5,
@@ -791,6 +796,13 @@ mod tests {
         assert_eq!(axis_after(&short, SonarReading::NoEcho, true), cleared(8));
         let echo = SonarReading::Echo { range_m: 0.55 };
         assert_eq!(axis_after(&mount, echo, true), axis_after(&mount, echo, false));
+        // An echo beyond the range clears as a no-echo does.
+        assert_eq!(axis_after(&short, SonarReading::Echo { range_m: 0.9 }, true), cleared(8));
+        // Unset, a second no-echo clears as far as a lone one.
+        let unset = InverseSonarModel::new(&InverseSonarConfig { confirmed_no_echo_clear_m: None, ..setup_config() });
+        let mut g = OccupancyGrid::new(&GridConfig { resolution_m: 0.1, ..GridConfig::default() });
+        unset.integrate_after(&mut g, &pose, &mount, SonarReading::NoEcho, true, &pool);
+        assert_eq!((0..12).map(|ix| g.log_odds(Cell::new(ix, 0))).collect::<Vec<_>>(), cleared(6));
         // An echo at or beyond the range is no echo.
         assert!(SonarReading::Echo { range_m: 4.0 }.is_no_echo(4.0));
         assert!(!SonarReading::Echo { range_m: 3.99 }.is_no_echo(4.0));
@@ -811,7 +823,10 @@ mod tests {
         pool: &TilePool,
     ) {
         let echo_m = reading.range_m().filter(|&z| z < mount.max_range_m);
-        let clear_m = if no_echo_before { config.confirmed_no_echo_clear_m } else { config.no_echo_clear_m };
+        let clear_m = match config.confirmed_no_echo_clear_m {
+            Some(confirmed) if no_echo_before => confirmed,
+            _ => config.no_echo_clear_m,
+        };
         let reach_m = match echo_m {
             Some(z) => z + model.arc_beyond_m,
             None => clear_m.min(mount.max_range_m),
@@ -911,7 +926,7 @@ mod tests {
             range in 0.0f64..4.5, no_echo in proptest::bool::ANY, longer_first_m in 0.0f64..1.0,
             opening_deg in 5.0f64..200.0, fraction in 0.0f64..=1.0, depth in 0.0f64..0.3,
             before_share in 0.0f64..=1.0,
-            clear in 0.0f64..3.0, confirmed_clear in 0.0f64..4.5, passes in 1usize..=6, known_free in 0.0f64..=1.0,
+            clear in 0.0f64..3.0, confirmed_clear in proptest::option::of(0.0f64..4.5), passes in 1usize..=6, known_free in 0.0f64..=1.0,
             known_free_below in -2.5f64..0.5, known_occupied in 0.0f64..=1.0,
             known_occupied_above in -0.5f64..4.0,
             resolution in proptest::sample::select(vec![0.025, 0.05, 0.1]),

@@ -171,12 +171,9 @@ impl FilterConfig {
             check((0.0..=1.0).contains(&v), n, v, "must be in [0, 1]")?;
         }
         check(nonneg(s.no_echo_clear_m), "inverse_sonar.no_echo_clear_m", s.no_echo_clear_m, "must be non-negative")?;
-        check(
-            nonneg(s.confirmed_no_echo_clear_m),
-            "inverse_sonar.confirmed_no_echo_clear_m",
-            s.confirmed_no_echo_clear_m,
-            "must be non-negative",
-        )?;
+        if let Some(v) = s.confirmed_no_echo_clear_m {
+            check(nonneg(v), "inverse_sonar.confirmed_no_echo_clear_m", v, "must be non-negative and finite")?;
+        }
         check(
             s.known_free_log_odds < 0.0 && s.known_free_log_odds > g.min_log_odds,
             "inverse_sonar.known_free_log_odds",
@@ -632,6 +629,14 @@ mod tests {
             invalid(|c| c.inverse_sonar.known_occupied_free_factor = -0.1),
             "inverse_sonar.known_occupied_free_factor"
         );
+        assert_eq!(
+            invalid(|c| c.inverse_sonar.confirmed_no_echo_clear_m = Some(f64::NAN)),
+            "inverse_sonar.confirmed_no_echo_clear_m"
+        );
+        assert_eq!(
+            invalid(|c| c.inverse_sonar.confirmed_no_echo_clear_m = Some(-1.0)),
+            "inverse_sonar.confirmed_no_echo_clear_m"
+        );
     }
 
     /// The likelihood field takes its endpoints at the centre of the band the inverse sonar model
@@ -664,11 +669,16 @@ mod tests {
         f.predict(motion, rotation);
         f.weight_and_update(sonar, false);
         let (estimate, n_eff, best) = f.summarize();
+        let no_echo_before = f.no_echo_before.clone();
+        f.remember_no_echoes(sonar);
         let resampled = f.resample_if_needed(n_eff);
         let best_index = if resampled { f.indices.iter().position(|&i| i == best).unwrap_or(0) } else { best };
         let map_updated = f.map_update_due(motion);
         if map_updated {
+            // With the flags of the step before, as the filter's own pass uses them.
+            let now = std::mem::replace(&mut f.no_echo_before, no_echo_before);
             f.update_maps(sonar);
+            f.no_echo_before = now;
         }
         let summary = StepSummary { estimate, n_eff, resampled, best_index, map_updated };
         f.last = Some(summary);
@@ -754,7 +764,7 @@ mod tests {
     fn a_second_no_echo_in_a_row_clears_farther() {
         let mut config = FilterConfig { particles: 1, ..FilterConfig::default() };
         config.inverse_sonar.no_echo_clear_m = 1.0;
-        config.inverse_sonar.confirmed_no_echo_clear_m = 3.0;
+        config.inverse_sonar.confirmed_no_echo_clear_m = Some(3.0);
         let front = SonarMount::default();
         let geometry = CrawlerGeometry { radius_m: 0.08, sonars: vec![front] };
         let mut f = ParticleFilter::new(config, geometry, Pose2::default(), 3).unwrap();
@@ -781,6 +791,12 @@ mod tests {
         let before = at(&f, 2.0);
         f.step(&stand, &[], &[SonarReading::NoEcho]);
         assert_eq!(at(&f, 2.0), before, "a lone no-echo after an echo leaves 2 m alone");
+        // The first scan counts: a no-echo in it confirms the first step's.
+        let mut f = ParticleFilter::new(f.config.clone(), f.geometry.clone(), Pose2::default(), 3).unwrap();
+        f.integrate_first_scan(&[], &[SonarReading::NoEcho]);
+        assert_eq!(at(&f, 2.0), 0.0);
+        f.step(&stand, &[], &[SonarReading::NoEcho]);
+        assert!(at(&f, 2.0) < 0.0);
     }
 
     /// Resampling gives each new particle its parent's pose and map, cell for cell, whether it

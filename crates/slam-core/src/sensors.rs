@@ -25,10 +25,15 @@ impl SonarReading {
         }
     }
 
-    /// True when nothing was heard within `max_range_m`: no echo, or one at or beyond the range
-    /// (the maps treat both alike).
+    /// The range in metres if there was an echo short of `max_range_m`; `None` for no echo and for
+    /// an echo at or beyond the range (or not a number), which the maps treat alike.
+    pub fn echo_within_m(&self, max_range_m: f64) -> Option<f64> {
+        self.range_m().filter(|&z| z < max_range_m)
+    }
+
+    /// True when nothing was heard within `max_range_m` ([`SonarReading::echo_within_m`] is `None`).
     pub fn is_no_echo(&self, max_range_m: f64) -> bool {
-        self.range_m().is_none_or(|z| z >= max_range_m)
+        self.echo_within_m(max_range_m).is_none()
     }
 }
 
