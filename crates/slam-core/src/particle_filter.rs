@@ -669,17 +669,14 @@ mod tests {
         f.predict(motion, rotation);
         f.weight_and_update(sonar, false);
         let (estimate, n_eff, best) = f.summarize();
-        let no_echo_before = f.no_echo_before.clone();
-        f.remember_no_echoes(sonar);
         let resampled = f.resample_if_needed(n_eff);
         let best_index = if resampled { f.indices.iter().position(|&i| i == best).unwrap_or(0) } else { best };
         let map_updated = f.map_update_due(motion);
         if map_updated {
-            // With the flags of the step before, as the filter's own pass uses them.
-            let now = std::mem::replace(&mut f.no_echo_before, no_echo_before);
             f.update_maps(sonar);
-            f.no_echo_before = now;
         }
+        // After the update: it takes the flags of the step before, as the filter's own pass does.
+        f.remember_no_echoes(sonar);
         let summary = StepSummary { estimate, n_eff, resampled, best_index, map_updated };
         f.last = Some(summary);
         summary
