@@ -90,6 +90,10 @@ pub struct ExplorationReport {
     pub sonar_stops: u64,
     /// `(step, explored_fraction)` every 100 steps.
     pub coverage: Vec<(usize, f64)>,
+    /// Where the frontiers left at the stop lie and why each was not pursued, when the explorer
+    /// stopped for want of a frontier to pursue (explored, unreachable frontiers remain, no
+    /// progress); empty after the other stops and for a goal drive.
+    pub frontiers_left: Vec<explore::FrontierLeft>,
 }
 
 /// The report of one run.

@@ -388,4 +388,7 @@ fn issue_5_check_1_loop_is_explored_to_90_percent() {
     assert!(e["explored_fraction"].as_f64().unwrap() >= 0.9, "{e}");
     assert_eq!(e["collisions"], 0, "{e}");
     assert!(running.iter().all(|&(_, lf, dr)| lf < dr));
+    // An "explored" stop leaves at most isolated patches and pockets among its frontiers.
+    let left = e["frontiers_left"].as_array().expect("the report lists the frontiers left");
+    assert!(left.iter().all(|f| matches!(f["status"].as_str(), Some("isolated" | "pocket"))), "{e}");
 }

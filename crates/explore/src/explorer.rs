@@ -26,6 +26,7 @@
 use crate::clearance::clearance_costs;
 use crate::dstar_lite::{CellCost, DStarLite};
 use crate::frontier::{Adjacency, Frontier, detect_frontiers};
+use crate::frontier_left::{FrontierLeft, FrontierStatus};
 use crate::grid_window::{STRAIGHT_COST, octile_distance};
 use crate::inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
 use crate::nav_grid::{NavCell, NavGrid};
@@ -430,6 +431,8 @@ pub struct Explorer {
     steps_over_trail: u64,
     /// The trail was tried in the current search.
     trail_tried: bool,
+    /// The frontiers judged by the decision to stop, with their status.
+    frontiers_left: Vec<FrontierLeft>,
 }
 
 impl Explorer {
@@ -467,6 +470,7 @@ impl Explorer {
             on_whole_trail: false,
             steps_over_trail: 0,
             trail_tried: false,
+            frontiers_left: Vec::new(),
         }
     }
 
@@ -619,6 +623,14 @@ impl Explorer {
     /// The last planned path (D* Lite, escape or direct), from the robot's cell to the goal.
     pub fn path(&self) -> &[Cell] {
         &self.path
+    }
+
+    /// The frontiers left when the explorer stopped because none could be pursued (explored,
+    /// unreachable frontiers remain, no progress), each with the reason; empty before such a stop
+    /// and after the others (step budget, collision, trapped, sonar blocked). Isolated patches and
+    /// pockets are what an "explored" stop leaves; the rest are counted in its reason.
+    pub fn frontiers_left(&self) -> &[FrontierLeft] {
+        &self.frontiers_left
     }
 
     /// The goals set aside so far, with reasons.
@@ -788,7 +800,8 @@ impl Explorer {
     /// pockets are frontiers it touches but cannot reach (region growing over the inflated grid
     /// finds no way) with at most `max_pocket_cells` enclosed unexplored cells behind them. When
     /// only those are left, the reachable space is explored.
-    fn final_reason(&self, nav: &NavGrid, inflated: &InflatedGrid, robot: Cell, unreachable: usize) -> StopReason {
+    /// Keeps every frontier judged, with its status, for [`Explorer::frontiers_left`].
+    fn final_reason(&mut self, nav: &NavGrid, inflated: &InflatedGrid, robot: Cell, unreachable: usize) -> StopReason {
         let all = self.frontiers_of(nav, |_| false);
         let connected = connected_space(nav, inflated, robot);
         let window = *nav.window();
@@ -811,8 +824,45 @@ impl Explorer {
                     Err(NoFrontierReached::Unreachable { .. })
                 )
         };
-        let pockets = all.iter().filter(|f| touches(f) && is_pocket(f)).count();
+        let aside_cells = c.set_aside_radius_m / nav.resolution_m();
+        let status = |f: &Frontier| {
+            if !touches(f) {
+                return FrontierStatus::Isolated;
+            }
+            if is_pocket(f) {
+                return FrontierStatus::Pocket;
+            }
+            // The nearest set-aside goal within the radius of a frontier cell, if any.
+            let nearest = self
+                .set_aside
+                .iter()
+                .filter_map(|s| {
+                    let d2 = f
+                        .cells
+                        .iter()
+                        .map(|&cell| {
+                            let (dx, dy) = (f64::from(s.cell.ix - cell.ix), f64::from(s.cell.iy - cell.iy));
+                            dx * dx + dy * dy
+                        })
+                        .fold(f64::INFINITY, f64::min);
+                    (d2 <= aside_cells * aside_cells).then_some((d2, s.reason))
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            nearest.map_or(FrontierStatus::Unreachable, |(_, reason)| FrontierStatus::set_aside(reason))
+        };
+        let left: Vec<FrontierLeft> = all
+            .iter()
+            .map(|f| FrontierLeft {
+                x_m: f.centroid_m.0,
+                y_m: f.centroid_m.1,
+                cells: f.size(),
+                unexplored_cells: f.unexplored_cells,
+                status: status(f),
+            })
+            .collect();
+        let pockets = left.iter().filter(|l| l.status == FrontierStatus::Pocket).count();
         let count = all.len() - isolated - pockets;
+        self.frontiers_left = left;
         if count == 0 {
             StopReason::Explored { isolated, pockets }
         } else if unreachable == 0 && self.set_aside.iter().any(|s| s.reason == SetAsideReason::NoProgress) {

@@ -18,7 +18,9 @@
 //! - [`echo_memory`]: the echoes of the last steps in the body frame, so that the bumper still
 //!   hears an obstacle a turn has taken out of every cone;
 //! - [`explorer`]: the loop that ties them together, one command per call, and always says why it
-//!   stops.
+//!   stops;
+//! - [`frontier_left`]: the frontiers left at such a stop, where they are and why each was not
+//!   pursued.
 //!
 //! The dense arrays share one indexing scheme, [`grid_window`]. The crate depends on `slam-core`
 //! only.
@@ -57,6 +59,7 @@ pub mod dstar_lite;
 pub mod echo_memory;
 pub mod explorer;
 pub mod frontier;
+pub mod frontier_left;
 pub mod grid_window;
 pub mod inflation;
 pub mod nav_grid;
@@ -71,6 +74,7 @@ pub use explorer::{
     ExploreConfig, ExploreDecision, Explorer, Mode, SetAside, SetAsideReason, StopReason, connected_space,
 };
 pub use frontier::{Adjacency, Frontier, detect_frontiers, unexplored_regions};
+pub use frontier_left::{FrontierLeft, FrontierStatus};
 pub use grid_window::GridWindow;
 pub use inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
 pub use nav_grid::{NavCell, NavGrid};

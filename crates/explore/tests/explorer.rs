@@ -3,7 +3,7 @@
 //! room lies behind a gap narrower than the robot (but with `Explored` when behind the gap lies
 //! only a small pocket).
 
-use explore::{ExploreConfig, ExploreDecision, Explorer, StopReason};
+use explore::{ExploreConfig, ExploreDecision, Explorer, FrontierStatus, StopReason};
 use slam_core::tile::TilePool;
 use slam_core::{Cell, CrawlerGeometry, GridConfig, OccupancyGrid, Pose2, SonarReading};
 
@@ -137,18 +137,33 @@ fn explores_two_rooms_fully_and_stops_with_explored() {
     assert!(run.map.is_occupied(Cell::new(45, 12)));
     assert!(run.explorer.frontiers().is_empty());
     assert!(matches!(run.explorer.stop_reason(), Some(StopReason::Explored { .. })));
+    let left = run.explorer.frontiers_left();
+    assert!(left.iter().all(|f| f.status.counts_as_explored()), "{left:?}");
 }
 
 #[test]
 fn a_gap_narrower_than_the_robot_leaves_unreachable_frontiers() {
     let world = World::two_rooms(2);
     let run = explore(&world, Pose2::new(0.3, 0.6, 0.0), 3000);
-    match run.reason {
-        StopReason::UnreachableFrontiersRemain { count } => assert!(count >= 1),
+    let count = match run.reason {
+        StopReason::UnreachableFrontiersRemain { count } => count,
         other => panic!("stopped with {other:?} after {} steps", run.steps),
-    }
+    };
+    assert!(count >= 1);
     // The robot never squeezed through: the far wall of the second room is unmapped.
     assert!(!run.map.is_occupied(Cell::new(45, 12)));
+    // The frontiers left say where: the ones the stop counts lie in the gap or just behind it
+    // (the divider is the column from x = 1.15 m to 1.20 m), in the second room's unexplored
+    // space, and none of them is taken for a pocket or an isolated patch.
+    let left = run.explorer.frontiers_left();
+    let counted: Vec<_> = left.iter().filter(|f| !f.status.counts_as_explored()).collect();
+    assert_eq!(counted.len(), count, "{left:?}");
+    for f in &counted {
+        assert!((1.0..1.6).contains(&f.x_m), "{f:?}");
+        assert!((0.45..0.75).contains(&f.y_m), "{f:?}");
+        assert!(f.unexplored_cells > ExploreConfig::default().max_pocket_cells, "{f:?}");
+        assert_ne!(f.status, FrontierStatus::Pocket);
+    }
 }
 
 /// The same narrow gap into a closet 0.3 m wide (6 x 22 cells inside, some of them seen through
@@ -178,20 +193,32 @@ fn a_small_closet_behind_a_narrow_gap_is_a_pocket() {
                     assert!(!world.collides(next.x_m, next.y_m, explorer.config().robot_radius_m));
                     pose = next;
                 }
-                ExploreDecision::Stop(reason) => return (reason, map),
+                ExploreDecision::Stop(reason) => return (reason, map, explorer.frontiers_left().to_vec()),
             }
             assert!(explorer.steps() < 3000);
         }
     };
-    let (reason, map) = run(200);
-    match reason {
-        StopReason::Explored { pockets, .. } => assert!(pockets >= 1, "{reason:?}"),
+    let (reason, map, left) = run(200);
+    let pockets = match reason {
+        StopReason::Explored { pockets, .. } => pockets,
         other => panic!("stopped with {other:?}"),
-    }
+    };
+    assert!(pockets >= 1, "{reason:?}");
     // The closet was not entered: its far corner is unknown.
     assert_eq!(map.state(Cell::new(44, 1)), slam_core::CellState::Unknown);
-    let (reason, _) = run(0);
-    assert!(matches!(reason, StopReason::UnreachableFrontiersRemain { .. }), "{reason:?}");
+    // The pockets left lie at the closet's gap (the divider at x = 1.90 to 1.95 m).
+    let in_pockets: Vec<_> = left.iter().filter(|f| f.status == FrontierStatus::Pocket).collect();
+    assert_eq!(in_pockets.len(), pockets, "{left:?}");
+    assert!(in_pockets.iter().all(|f| (1.75..2.3).contains(&f.x_m) && f.unexplored_cells <= 200), "{left:?}");
+    let (reason, _, left) = run(0);
+    let count = match reason {
+        StopReason::UnreachableFrontiersRemain { count } => count,
+        other => panic!("stopped with {other:?}"),
+    };
+    // Not counted as pockets, the same frontiers are what the stop counts.
+    assert!(left.iter().all(|f| f.status != FrontierStatus::Pocket), "{left:?}");
+    assert_eq!(left.iter().filter(|f| !f.status.counts_as_explored()).count(), count, "{left:?}");
+    assert!(left.iter().any(|f| (1.75..2.3).contains(&f.x_m)), "{left:?}");
 }
 
 #[test]
@@ -206,6 +233,8 @@ fn collisions_and_the_step_budget_stop_with_their_reason() {
     assert_eq!(explorer.next_command(&map, &pose), ExploreDecision::Stop(StopReason::StepBudget { steps: 1 }));
     // The reason sticks.
     assert_eq!(explorer.next_command(&map, &pose), ExploreDecision::Stop(StopReason::StepBudget { steps: 1 }));
+    // A stop that judged no frontier leaves none in the list.
+    assert!(explorer.frontiers_left().is_empty());
     let mut explorer = Explorer::new(ExploreConfig::default());
     explorer.report_collision();
     assert_eq!(explorer.next_command(&map, &pose), ExploreDecision::Stop(StopReason::Collision));
