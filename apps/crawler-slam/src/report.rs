@@ -88,6 +88,10 @@ pub struct ExplorationReport {
     /// step would have come within the stop distance of); each became a new search or a turn on
     /// the spot, so these are not among `steps` (0 when driving to a goal).
     pub sonar_stops: u64,
+    /// Walks to the reachable cell nearest to a frontier that would have stopped the run as
+    /// unreachable, to look at it from there (`explore.look_gap_m`; 0 when off and for a goal
+    /// drive).
+    pub look_walks: u64,
     /// `(step, explored_fraction)` every 100 steps.
     pub coverage: Vec<(usize, f64)>,
     /// Where the frontiers left at the stop lie and why each was not pursued, when the explorer

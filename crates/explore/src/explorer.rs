@@ -27,11 +27,12 @@ use crate::clearance::clearance_costs;
 use crate::dstar_lite::{CellCost, DStarLite};
 use crate::frontier::{Adjacency, Frontier, detect_frontiers};
 use crate::frontier_left::{FrontierLeft, FrontierStatus};
-use crate::grid_window::{STRAIGHT_COST, octile_distance};
+use crate::grid_window::{DIAGONAL_COST, STRAIGHT_COST, octile_distance};
 use crate::inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
+use crate::look_point::closest_look_point;
 use crate::nav_grid::{NavCell, NavGrid};
 use crate::pid::{PidConfig, Steer, WaypointFollower};
-use crate::region_growing::{NoFrontierReached, closest_frontier_costed};
+use crate::region_growing::{FrontierReach, NoFrontierReached, closest_frontier_costed};
 use crate::sonar_stop::SonarStop;
 use crate::trail::Trail;
 use serde::{Deserialize, Serialize};
@@ -95,6 +96,12 @@ pub struct ExploreConfig {
     /// through a gap in the mapped walls. A room behind a gap is larger; its frontiers still stop
     /// with `UnreachableFrontiersRemain`. 0 counts no pocket.
     pub max_pocket_cells: usize,
+    /// Before stopping with frontiers unreachable, walk to the reachable cell nearest to one of
+    /// them, if it lies within this many metres of a frontier cell, and look around there; each
+    /// frontier once, the shortest walk first ([`look_point`](crate::look_point)). A door that the
+    /// arcs of the sonar cones drew shut from across a corridor opens to cones from close by.
+    /// Default 0: off.
+    pub look_gap_m: f64,
     /// When no frontier can be reached even after looking around, or the robot is trapped inside
     /// the inflation, plan with the cells its estimated pose stood on during the last
     /// `trail_steps` commands traversable ([`Trail`]) until a frontier is reachable without them
@@ -182,6 +189,7 @@ impl Default for ExploreConfig {
             max_set_aside_rounds: 3,
             blocked_look_arounds: 24,
             max_pocket_cells: 200,
+            look_gap_m: 0.0,
             trail_steps: 20_000,
             max_steps: 100_000,
             nav_margin_cells: 2,
@@ -217,6 +225,7 @@ impl ExploreConfig {
             ("explore.robot_radius_m", self.robot_radius_m),
             ("explore.inflation_margin_m", self.inflation_margin_m),
             ("explore.frontier_reach_m", self.frontier_reach_m),
+            ("explore.look_gap_m", self.look_gap_m),
             ("explore.sonar_stop_m", self.sonar_stop_m),
             ("explore.echo_memory_m", self.echo_memory_m),
         ] {
@@ -379,6 +388,10 @@ enum Search {
 /// Searches per call before giving up (each extra search sets a goal aside or arrives at one).
 const MAX_SEARCHES_PER_CALL: usize = 64;
 
+/// The frontier index of a look point's reach ([`Explorer::look_point`]): not a frontier of the
+/// search.
+const LOOK_POINT: usize = usize::MAX;
+
 /// Autonomous exploration: call [`next_command`](Self::next_command) once per step.
 #[derive(Debug, Clone)]
 pub struct Explorer {
@@ -433,6 +446,12 @@ pub struct Explorer {
     trail_tried: bool,
     /// The frontiers judged by the decision to stop, with their status.
     frontiers_left: Vec<FrontierLeft>,
+    /// The frontier cells looked at from the nearest reachable cell ([`ExploreConfig::look_gap_m`]).
+    looked_at: Vec<Cell>,
+    /// The look point being walked to, and the frontier cell it faces.
+    look: Option<(Cell, Cell)>,
+    /// Walks to a look point begun so far.
+    look_walks: u64,
 }
 
 impl Explorer {
@@ -471,6 +490,9 @@ impl Explorer {
             steps_over_trail: 0,
             trail_tried: false,
             frontiers_left: Vec::new(),
+            looked_at: Vec::new(),
+            look: None,
+            look_walks: 0,
         }
     }
 
@@ -631,6 +653,12 @@ impl Explorer {
     /// pockets are what an "explored" stop leaves; the rest are counted in its reason.
     pub fn frontiers_left(&self) -> &[FrontierLeft] {
         &self.frontiers_left
+    }
+
+    /// Walks begun so far to the reachable cell nearest to a frontier that would have stopped the
+    /// run as unreachable, to look at it from there ([`ExploreConfig::look_gap_m`]).
+    pub fn look_walks(&self) -> u64 {
+        self.look_walks
     }
 
     /// The goals set aside so far, with reasons.
@@ -799,9 +827,42 @@ impl Explorer {
     /// Frontiers that the robot's free space does not touch (see [`connected_space`]) are isolated;
     /// pockets are frontiers it touches but cannot reach (region growing over the inflated grid
     /// finds no way) with at most `max_pocket_cells` enclosed unexplored cells behind them. When
-    /// only those are left, the reachable space is explored.
-    /// Keeps every frontier judged, with its status, for [`Explorer::frontiers_left`].
+    /// only those are left, the reachable space is explored. Keeps every frontier judged, with
+    /// its status, for [`Explorer::frontiers_left`].
     fn final_reason(&mut self, nav: &NavGrid, inflated: &InflatedGrid, robot: Cell, unreachable: usize) -> StopReason {
+        let (all, statuses) = self.frontier_statuses(nav, inflated, robot);
+        let left: Vec<FrontierLeft> = all
+            .iter()
+            .zip(&statuses)
+            .map(|(f, &status)| FrontierLeft {
+                x_m: f.centroid_m.0,
+                y_m: f.centroid_m.1,
+                cells: f.size(),
+                unexplored_cells: f.unexplored_cells,
+                status,
+            })
+            .collect();
+        let isolated = statuses.iter().filter(|&&s| s == FrontierStatus::Isolated).count();
+        let pockets = statuses.iter().filter(|&&s| s == FrontierStatus::Pocket).count();
+        let count = all.len() - isolated - pockets;
+        self.frontiers_left = left;
+        if count == 0 {
+            StopReason::Explored { isolated, pockets }
+        } else if unreachable == 0 && self.set_aside.iter().any(|s| s.reason == SetAsideReason::NoProgress) {
+            StopReason::NoProgress { count }
+        } else {
+            StopReason::UnreachableFrontiersRemain { count }
+        }
+    }
+
+    /// Every frontier (set-aside cells included) and why it cannot be pursued, when none can: see
+    /// [`Explorer::final_reason`] and [`FrontierStatus`].
+    fn frontier_statuses(
+        &self,
+        nav: &NavGrid,
+        inflated: &InflatedGrid,
+        robot: Cell,
+    ) -> (Vec<Frontier>, Vec<FrontierStatus>) {
         let all = self.frontiers_of(nav, |_| false);
         let connected = connected_space(nav, inflated, robot);
         let window = *nav.window();
@@ -814,7 +875,6 @@ impl Explorer {
                     .any(|&(dx, dy)| window.step(i, dx, dy).is_some_and(|n| connected[n]))
         };
         let touches = |f: &Frontier| f.cells.iter().any(|&c| window.index(c).is_some_and(near));
-        let isolated = all.iter().filter(|f| !touches(f)).count();
         let c = &self.config;
         let reach_cells = c.frontier_reach_m / nav.resolution_m();
         let is_pocket = |f: &Frontier| {
@@ -850,26 +910,8 @@ impl Explorer {
                 .min_by(|a, b| a.0.total_cmp(&b.0));
             nearest.map_or(FrontierStatus::Unreachable, |(_, reason)| FrontierStatus::set_aside(reason))
         };
-        let left: Vec<FrontierLeft> = all
-            .iter()
-            .map(|f| FrontierLeft {
-                x_m: f.centroid_m.0,
-                y_m: f.centroid_m.1,
-                cells: f.size(),
-                unexplored_cells: f.unexplored_cells,
-                status: status(f),
-            })
-            .collect();
-        let pockets = left.iter().filter(|l| l.status == FrontierStatus::Pocket).count();
-        let count = all.len() - isolated - pockets;
-        self.frontiers_left = left;
-        if count == 0 {
-            StopReason::Explored { isolated, pockets }
-        } else if unreachable == 0 && self.set_aside.iter().any(|s| s.reason == SetAsideReason::NoProgress) {
-            StopReason::NoProgress { count }
-        } else {
-            StopReason::UnreachableFrontiersRemain { count }
-        }
+        let statuses = all.iter().map(status).collect();
+        (all, statuses)
     }
 
     /// The frontiers worth a trip: at least `min_frontier_cells` cells, at least
@@ -1087,6 +1129,55 @@ impl Explorer {
         }
     }
 
+    /// The reachable cell to look from at the frontier that stops the run as unreachable, has not
+    /// been looked at, and is the shortest walk away ([`ExploreConfig::look_gap_m`]); while the
+    /// frontier of the look point being walked to is still left unreachable, that frontier's. As a
+    /// reach of the frontier index [`LOOK_POINT`], searched on `inflated` (the grid of this search);
+    /// the statuses are judged on `plain`, as the stop would be.
+    fn look_point(
+        &mut self,
+        nav: &NavGrid,
+        inflated: &InflatedGrid,
+        plain: &InflatedGrid,
+        robot: Cell,
+    ) -> Option<FrontierReach> {
+        let res = nav.resolution_m();
+        let max_gap = self.config.look_gap_m / res;
+        if max_gap <= 0.0 {
+            return None;
+        }
+        let aside = self.config.set_aside_radius_m / res;
+        let near = |a: Cell, b: Cell| {
+            let (dx, dy) = (f64::from(a.ix - b.ix), f64::from(a.iy - b.iy));
+            dx * dx + dy * dy <= aside * aside
+        };
+        let (frontiers, statuses) = self.frontier_statuses(nav, plain, robot);
+        let mut candidates: Vec<Frontier> = frontiers
+            .into_iter()
+            .zip(statuses)
+            .filter(|(f, status)| {
+                *status == FrontierStatus::Unreachable
+                    && !f.cells.iter().any(|&c| self.looked_at.iter().any(|&l| near(c, l)))
+            })
+            .map(|(f, _)| f)
+            .collect();
+        // Keep walking to the current look point while its frontier is still left.
+        let mut walking = false;
+        if let Some((_, cell)) = self.look {
+            let same: Vec<Frontier> =
+                candidates.iter().filter(|f| f.cells.iter().any(|&c| near(c, cell))).cloned().collect();
+            if !same.is_empty() {
+                candidates = same;
+                walking = true;
+            }
+        }
+        let found = closest_look_point(inflated, &candidates, robot, max_gap);
+        self.look_walks += u64::from(found.is_some() && !walking);
+        self.look = found.map(|l| (l.look_from, l.frontier_cell));
+        let found = found?;
+        Some(FrontierReach { frontier: LOOK_POINT, goal: found.look_from, path_cost: found.path_cost, expanded: 0 })
+    }
+
     fn pursue_frontier(
         &mut self,
         nav: &NavGrid,
@@ -1116,14 +1207,35 @@ impl Explorer {
             }
             Err(NoFrontierReached::Unreachable { .. }) if self.trail_may_help() => return Search::Blocked,
             Err(NoFrontierReached::Unreachable { count }) => {
-                return Search::Stop(self.final_reason(nav, plain, robot, count));
+                let reason = self.final_reason(nav, plain, robot, count);
+                match reason {
+                    StopReason::UnreachableFrontiersRemain { .. } => match self.look_point(nav, inflated, plain, robot)
+                    {
+                        Some(look) => look,
+                        None => return Search::Stop(reason),
+                    },
+                    _ => return Search::Stop(reason),
+                }
             }
             Err(NoFrontierReached::StartNotTraversable) => {
                 unreachable!("the start was checked to be traversable")
             }
         };
+        if reach.frontier != LOOK_POINT {
+            self.look = None;
+        } else if reach.path_cost <= DIAGONAL_COST {
+            // At the look point: the frontier is looked at once; the turns on the spot that follow
+            // (`blocked_look_arounds`) sweep the sonars over it from here.
+            let (_, cell) = self.look.take().expect("a look point is being walked to");
+            self.looked_at.push(cell);
+            self.blocked_looks = 0;
+            self.target = None;
+            return Search::Retry;
+        }
         let goal = reach.goal;
-        self.blocked_looks = 0;
+        if reach.frontier != LOOK_POINT {
+            self.blocked_looks = 0;
+        }
 
         // Progress bookkeeping: the same goal (within a cell) must get closer by a cell.
         match &mut self.target {

@@ -11,6 +11,8 @@
 //!   number of unexplored cells behind them;
 //! - [`region_growing`]: the closest frontier by path (Dijkstra-ordered region growing);
 //! - [`clearance`]: cell weights that keep paths away from mapped walls where there is room;
+//! - [`look_point`]: where to stand to look at a frontier the robot cannot reach (a door the
+//!   sonar arcs drew shut), before giving up on it;
 //! - [`dstar_lite`]: D* Lite (Koenig and Likhachev 2002) with incremental repair, on weighted cells;
 //! - [`pid`]: the seed's PID on the heading error and a waypoint follower;
 //! - [`trail`]: the cells the robot has stood on, a way through doors that sonar arcs closed;
@@ -62,6 +64,7 @@ pub mod frontier;
 pub mod frontier_left;
 pub mod grid_window;
 pub mod inflation;
+pub mod look_point;
 pub mod nav_grid;
 pub mod pid;
 pub mod region_growing;
@@ -77,6 +80,7 @@ pub use frontier::{Adjacency, Frontier, detect_frontiers, unexplored_regions};
 pub use frontier_left::{FrontierLeft, FrontierStatus};
 pub use grid_window::GridWindow;
 pub use inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
+pub use look_point::{LookPoint, closest_look_point};
 pub use nav_grid::{NavCell, NavGrid};
 pub use pid::{HeadingPid, PidConfig, Steer, WaypointFollower};
 pub use region_growing::{FrontierReach, NoFrontierReached, closest_frontier, closest_frontier_costed};

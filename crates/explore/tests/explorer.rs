@@ -799,3 +799,53 @@ fn an_echo_that_refused_a_step_is_an_obstacle_for_the_next_plans() {
     assert!((50..60).contains(&steps), "{steps}");
     assert_eq!(explorer.refused_echoes().count(), 0);
 }
+
+/// A door that the sonar arcs drew shut ([`ExploreConfig::look_gap_m`]): the two rooms' 8-cell
+/// door is mapped occupied but for one cell (a cone that got through), and the test's sensor
+/// rewrites the door's cells only from within 5 cells (0.25 m) of one of them, as cones fit
+/// through a doorway only from close by. Room 2 is seen through the one free cell, so its
+/// frontiers touch the robot's space but cannot be reached. Without looks, the run stops with
+/// them unreachable; with look points within 0.5 m, the robot walks to the door, looks, and
+/// explores room 2 too.
+#[test]
+fn a_door_drawn_shut_is_opened_by_looking_from_close_by() {
+    let world = World::two_rooms(8);
+    let door: Vec<Cell> = (8..16).map(|iy| Cell::new(23, iy)).collect();
+    let run = |look_gap_m: f64| {
+        let pool = TilePool::new(64);
+        let mut map = OccupancyGrid::new(&GridConfig::default());
+        for &cell in &door {
+            map.set_log_odds(cell, if cell.iy == 12 { -2.0 } else { 3.0 }, &pool);
+        }
+        let mut explorer = Explorer::new(ExploreConfig { look_gap_m, ..ExploreConfig::default() });
+        let mut pose = Pose2::new(0.3, 0.6, 0.0);
+        loop {
+            let shut: Vec<(Cell, f32)> = door.iter().map(|&c| (c, map.log_odds(c))).collect();
+            world.sense(&mut map, &pool, &pose, 12);
+            let here = Cell::new((pose.x_m / RES).floor() as i32, (pose.y_m / RES).floor() as i32);
+            let close = door.iter().any(|c| (c.ix - here.ix).pow(2) + (c.iy - here.iy).pow(2) <= 25);
+            if !close {
+                for &(c, v) in &shut {
+                    map.set_log_odds(c, v, &pool);
+                }
+            }
+            match explorer.next_command(&map, &pose) {
+                ExploreDecision::Move(cmd) => {
+                    let next = cmd.apply(&pose);
+                    assert!(!world.collides(next.x_m, next.y_m, explorer.config().robot_radius_m));
+                    pose = next;
+                }
+                ExploreDecision::Stop(reason) => return (reason, map, explorer),
+            }
+            assert!(explorer.steps() < 5000, "no stop");
+        }
+    };
+    let (reason, map, explorer) = run(0.0);
+    assert!(matches!(reason, StopReason::UnreachableFrontiersRemain { .. }), "{reason:?}");
+    assert!(!map.is_occupied(Cell::new(45, 12)), "room 2's far wall is not mapped");
+    assert_eq!(explorer.look_walks(), 0);
+    let (reason, map, explorer) = run(0.5);
+    assert!(matches!(reason, StopReason::Explored { .. }), "{reason:?}");
+    assert!(map.is_occupied(Cell::new(45, 12)), "room 2 was visited: its far wall is mapped");
+    assert!(explorer.look_walks() >= 1);
+}
