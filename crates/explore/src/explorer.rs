@@ -1208,13 +1208,17 @@ impl Explorer {
             Err(NoFrontierReached::Unreachable { .. }) if self.trail_may_help() => return Search::Blocked,
             Err(NoFrontierReached::Unreachable { count }) => {
                 let reason = self.final_reason(nav, plain, robot, count);
-                match reason {
-                    StopReason::UnreachableFrontiersRemain { .. } => match self.look_point(nav, inflated, plain, robot)
-                    {
-                        Some(look) => look,
-                        None => return Search::Stop(reason),
-                    },
-                    _ => return Search::Stop(reason),
+                // Only on the plain grid: a stop over the trail's recent piece is not final, the
+                // whole trail and then the plain grid are searched next (`search_over_trail`).
+                let look = match reason {
+                    StopReason::UnreachableFrontiersRemain { .. } if !self.on_trail => {
+                        self.look_point(nav, inflated, plain, robot)
+                    }
+                    _ => None,
+                };
+                match look {
+                    Some(look) => look,
+                    None => return Search::Stop(reason),
                 }
             }
             Err(NoFrontierReached::StartNotTraversable) => {
