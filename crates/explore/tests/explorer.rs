@@ -359,9 +359,10 @@ fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
         }
         map
     };
-    let run = |trail_steps: u64, guard_steps: bool, jump: bool| {
+    let run = |trail_steps: u64, guard_steps: bool, jump: bool, look_gap_m: f64| {
         let pool = TilePool::new(64);
-        let mut explorer = Explorer::new(ExploreConfig { trail_steps, guard_steps, ..ExploreConfig::default() });
+        let mut explorer =
+            Explorer::new(ExploreConfig { trail_steps, guard_steps, look_gap_m, ..ExploreConfig::default() });
         // The robot walked east through the open door towards the unknown east end of the second
         // room (the poses are given; its commands on the way are not followed).
         let walk_map = mapped(&pool, true, 40);
@@ -408,7 +409,7 @@ fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
     };
     let strip_state = |map: &OccupancyGrid| map.state(Cell::new(3, 12));
 
-    let (reason, map, crossed_back, explorer) = run(0, false, false);
+    let (reason, map, crossed_back, explorer) = run(0, false, false, 0.0);
     assert!(matches!(reason, StopReason::Explored { isolated, .. } if isolated >= 1), "{reason:?}");
     assert!(!crossed_back);
     assert_eq!(strip_state(&map), slam_core::CellState::Unknown, "a false 'explored' without the trail");
@@ -417,7 +418,7 @@ fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
     // The door was passed about 50 commands before the search is blocked: a trail of the last 20
     // commands has forgotten it, the same false "explored" (in long runs the 1000 commands of the
     // old default forgot doors the same way).
-    let (reason, map, crossed_back, _) = run(20, false, false);
+    let (reason, map, crossed_back, _) = run(20, false, false, 0.0);
     assert!(matches!(reason, StopReason::Explored { isolated, .. } if isolated >= 1), "{reason:?}");
     assert!(!crossed_back);
     assert_eq!(strip_state(&map), slam_core::CellState::Unknown, "the door was forgotten");
@@ -426,8 +427,12 @@ fn a_door_closed_behind_the_robot_is_passed_again_over_its_trail() {
     // With the step guard too: steps over the trail are not guarded (they cross the arc).
     // When the estimate jumped after the door, the piece of trail through it is older than the
     // current one and is used only when the current piece reaches nothing, as here.
-    for (guard_steps, jump) in [(false, false), (true, false), (false, true)] {
-        let (reason, map, crossed_back, explorer) = run(ExploreConfig::default().trail_steps, guard_steps, jump);
+    // With look points too: they wait for the trail's verdict.
+    for (guard_steps, jump, look_gap_m) in
+        [(false, false, 0.0), (true, false, 0.0), (false, true, 0.0), (false, true, 0.5)]
+    {
+        let (reason, map, crossed_back, explorer) =
+            run(ExploreConfig::default().trail_steps, guard_steps, jump, look_gap_m);
         assert!(crossed_back, "the robot went back through the door: {reason:?}, guard {guard_steps}, jump {jump}");
         assert_eq!(strip_state(&map), slam_core::CellState::Free, "the west end is mapped");
         assert!(matches!(reason, StopReason::Explored { .. }), "{reason:?}");
