@@ -9,7 +9,9 @@
 //!    turn on the spot up to `blocked_look_arounds` times (a sonar arc may close a door for one
 //!    search), then plan over the robot's own [`Trail`] as well (`trail_steps`: an arc
 //!    that stays closes the door the robot came through), and stop only when that reaches nothing
-//!    either (the same when the robot is trapped inside the inflation);
+//!    either (the same when the robot is trapped inside the inflation); with `look_gap_m` set,
+//!    a stop with frontiers unreachable first walks to the reachable cell nearest to one of them
+//!    and looks around there, each frontier once ([`look_point`](crate::look_point));
 //! 3. if the robot already stands within reach of it, turn on the spot so the sonars sweep it;
 //!    if its goal cell is next to the robot (`direct_walk_cells`), walk straight to it with the PID;
 //!    otherwise plan with [`DStarLite`], reusing the planner while the goal and the window stay the
