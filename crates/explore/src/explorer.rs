@@ -454,6 +454,8 @@ pub struct Explorer {
     look: Option<(Cell, Cell)>,
     /// Walks to a look point begun so far.
     look_walks: u64,
+    /// The search in progress runs over the whole trail (`search_over_trail`'s last pass).
+    on_whole_trail_pass: bool,
 }
 
 impl Explorer {
@@ -495,6 +497,7 @@ impl Explorer {
             looked_at: Vec::new(),
             look: None,
             look_walks: 0,
+            on_whole_trail_pass: false,
         }
     }
 
@@ -1079,7 +1082,9 @@ impl Explorer {
             } else {
                 grid.mark_traversable(self.trail.recent(since));
             }
+            self.on_whole_trail_pass = whole;
             let result = self.search_on(nav, &grid, &plain, robot, geometry, reach_cells);
+            self.on_whole_trail_pass = false;
             if !matches!(result, Search::Stop(_)) {
                 self.on_whole_trail = whole;
                 return (result, grid);
@@ -1210,10 +1215,11 @@ impl Explorer {
             Err(NoFrontierReached::Unreachable { .. }) if self.trail_may_help() => return Search::Blocked,
             Err(NoFrontierReached::Unreachable { count }) => {
                 let reason = self.final_reason(nav, plain, robot, count);
-                // Only on the plain grid: a stop over the trail's recent piece is not final, the
-                // whole trail and then the plain grid are searched next (`search_over_trail`).
+                // Only at the final verdict: on the whole trail's grid (which reaches the most), or
+                // on the plain grid when no trail is kept. A stop over the trail's recent piece is
+                // not final: the whole trail is searched next (`search_over_trail`).
                 let look = match reason {
-                    StopReason::UnreachableFrontiersRemain { .. } if !self.on_trail => {
+                    StopReason::UnreachableFrontiersRemain { .. } if !self.on_trail || self.on_whole_trail_pass => {
                         self.look_point(nav, inflated, plain, robot)
                     }
                     _ => None,
