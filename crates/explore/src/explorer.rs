@@ -9,8 +9,8 @@
 //!    turn on the spot up to `blocked_look_arounds` times (a sonar arc may close a door for one
 //!    search), then plan over the robot's own [`Trail`] as well (`trail_steps`: an arc
 //!    that stays closes the door the robot came through), and stop only when that reaches nothing
-//!    either (the same when the robot is trapped inside the inflation); with `look_gap_m` set,
-//!    a stop with frontiers unreachable first walks to the reachable cell nearest to one of them
+//!    either (the same when the robot is trapped inside the inflation); with `look_gap_m` set (the
+//!    default), a stop with frontiers unreachable first walks to the reachable cell nearest to one of them
 //!    and looks around there, each frontier once ([`look_point`](crate::look_point));
 //! 3. if the robot already stands within reach of it, turn on the spot so the sonars sweep it;
 //!    if its goal cell is next to the robot (`direct_walk_cells`), walk straight to it with the PID;
@@ -102,7 +102,10 @@ pub struct ExploreConfig {
     /// them, if it lies within this many metres of a frontier cell, and look around there; each
     /// frontier once, the shortest walk first ([`look_point`](crate::look_point)). A door that the
     /// arcs of the sonar cones drew shut from across a corridor opens to cones from close by.
-    /// Default 0: off.
+    /// Looks change only runs that would have stopped with frontiers unreachable. Default 0.5 m;
+    /// 0 turns them off. Over 36 loop explorations: 27 stops "explored" against 20, no run worse,
+    /// paired +0.005 explored (SE 0.005), no collision (`docs/experiments.md`, "Looking at the
+    /// frontiers left").
     pub look_gap_m: f64,
     /// When no frontier can be reached even after looking around, or the robot is trapped inside
     /// the inflation, plan with the cells its estimated pose stood on during the last
@@ -191,7 +194,7 @@ impl Default for ExploreConfig {
             max_set_aside_rounds: 3,
             blocked_look_arounds: 24,
             max_pocket_cells: 200,
-            look_gap_m: 0.0,
+            look_gap_m: 0.5,
             trail_steps: 20_000,
             max_steps: 100_000,
             nav_margin_cells: 2,
