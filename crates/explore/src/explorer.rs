@@ -618,6 +618,8 @@ impl Explorer {
             }
         }
         let count = self.frontiers.len();
+        // Not judged by `final_reason`: whatever a look walk judged earlier is stale.
+        self.frontiers_left.clear();
         self.stop(StopReason::NoProgress { count })
     }
 
@@ -792,6 +794,14 @@ impl Explorer {
     }
 
     fn stop(&mut self, reason: StopReason) -> ExploreDecision {
+        // The frontiers judged by `final_reason` belong to the stops it decides; a look walk judges
+        // them too, and a budget, collision or other stop after it must not report them.
+        if !matches!(
+            reason,
+            StopReason::Explored { .. } | StopReason::UnreachableFrontiersRemain { .. } | StopReason::NoProgress { .. }
+        ) {
+            self.frontiers_left.clear();
+        }
         self.stopped = Some(reason);
         self.mode = Mode::Stopped;
         self.follower.clear();
@@ -1241,8 +1251,9 @@ impl Explorer {
         } else if reach.path_cost <= DIAGONAL_COST {
             // At the look point: the frontier is looked at once; the turns on the spot that follow
             // (`blocked_look_arounds`) sweep the sonars over it from here.
-            let (_, cell) = self.look.take().expect("a look point is being walked to");
-            self.looked_at.push(cell);
+            if let Some((_, cell)) = self.look.take() {
+                self.looked_at.push(cell);
+            }
             self.blocked_looks = 0;
             self.target = None;
             return Search::Retry;

@@ -816,13 +816,14 @@ fn an_echo_that_refused_a_step_is_an_obstacle_for_the_next_plans() {
 fn a_door_drawn_shut_is_opened_by_looking_from_close_by() {
     let world = World::two_rooms(8);
     let door: Vec<Cell> = (8..16).map(|iy| Cell::new(23, iy)).collect();
-    let run = |look_gap_m: f64| {
+    let run = |look_gap_m: f64, max_steps: u64| {
         let pool = TilePool::new(64);
         let mut map = OccupancyGrid::new(&GridConfig::default());
         for &cell in &door {
             map.set_log_odds(cell, if cell.iy == 12 { -2.0 } else { 3.0 }, &pool);
         }
-        let mut explorer = Explorer::new(ExploreConfig { look_gap_m, ..ExploreConfig::default() });
+        let mut explorer = Explorer::new(ExploreConfig { look_gap_m, max_steps, ..ExploreConfig::default() });
+        let mut walk_began = None;
         let mut pose = Pose2::new(0.3, 0.6, 0.0);
         loop {
             let shut: Vec<(Cell, f32)> = door.iter().map(|&c| (c, map.log_odds(c))).collect();
@@ -834,23 +835,34 @@ fn a_door_drawn_shut_is_opened_by_looking_from_close_by() {
                     map.set_log_odds(c, v, &pool);
                 }
             }
-            match explorer.next_command(&map, &pose) {
+            let decision = explorer.next_command(&map, &pose);
+            if explorer.look_walks() > 0 && walk_began.is_none() {
+                walk_began = Some(explorer.steps());
+            }
+            match decision {
                 ExploreDecision::Move(cmd) => {
                     let next = cmd.apply(&pose);
                     assert!(!world.collides(next.x_m, next.y_m, explorer.config().robot_radius_m));
                     pose = next;
                 }
-                ExploreDecision::Stop(reason) => return (reason, map, explorer),
+                ExploreDecision::Stop(reason) => return (reason, map, explorer, walk_began),
             }
             assert!(explorer.steps() < 5000, "no stop");
         }
     };
-    let (reason, map, explorer) = run(0.0);
+    let (reason, map, explorer, _) = run(0.0, 100_000);
     assert!(matches!(reason, StopReason::UnreachableFrontiersRemain { .. }), "{reason:?}");
     assert!(!map.is_occupied(Cell::new(45, 12)), "room 2's far wall is not mapped");
     assert_eq!(explorer.look_walks(), 0);
-    let (reason, map, explorer) = run(0.5);
+    assert!(explorer.frontiers_left().iter().any(|f| f.status == FrontierStatus::Unreachable));
+    let (reason, map, explorer, walk_began) = run(0.5, 100_000);
     assert!(matches!(reason, StopReason::Explored { .. }), "{reason:?}");
     assert!(map.is_occupied(Cell::new(45, 12)), "room 2 was visited: its far wall is mapped");
     assert!(explorer.look_walks() >= 1);
+    // A step budget that ends the run during the walk: the frontiers the walk judged are not
+    // reported as the stop's.
+    let budget = walk_began.expect("a walk began") + 2;
+    let (reason, _, explorer, _) = run(0.5, budget);
+    assert_eq!(reason, StopReason::StepBudget { steps: budget }, "{reason:?}");
+    assert!(explorer.frontiers_left().is_empty(), "{:?}", explorer.frontiers_left());
 }
