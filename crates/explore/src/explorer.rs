@@ -846,8 +846,14 @@ impl Explorer {
     /// pockets are frontiers it touches but cannot reach (region growing over the inflated grid
     /// finds no way) with at most `max_pocket_cells` enclosed unexplored cells behind them. When
     /// only those are left, the reachable space is explored. Keeps every frontier judged, with
-    /// its status, for [`Explorer::frontiers_left`].
-    fn final_reason(&mut self, nav: &NavGrid, inflated: &InflatedGrid, robot: Cell, unreachable: usize) -> StopReason {
+    /// its status, for [`Explorer::frontiers_left`], and returns them with the reason.
+    fn final_reason(
+        &mut self,
+        nav: &NavGrid,
+        inflated: &InflatedGrid,
+        robot: Cell,
+        unreachable: usize,
+    ) -> (StopReason, Vec<Frontier>, Vec<FrontierStatus>) {
         let (all, statuses) = self.frontier_statuses(nav, inflated, robot);
         let left: Vec<FrontierLeft> = all
             .iter()
@@ -864,13 +870,14 @@ impl Explorer {
         let pockets = statuses.iter().filter(|&&s| s == FrontierStatus::Pocket).count();
         let count = all.len() - isolated - pockets;
         self.frontiers_left = left;
-        if count == 0 {
+        let reason = if count == 0 {
             StopReason::Explored { isolated, pockets }
         } else if unreachable == 0 && self.set_aside.iter().any(|s| s.reason == SetAsideReason::NoProgress) {
             StopReason::NoProgress { count }
         } else {
             StopReason::UnreachableFrontiersRemain { count }
-        }
+        };
+        (reason, all, statuses)
     }
 
     /// Every frontier (set-aside cells included) and why it cannot be pursued, when none can: see
@@ -1152,14 +1159,15 @@ impl Explorer {
     /// The reachable cell to look from at the frontier that stops the run as unreachable, has not
     /// been looked at, and is the shortest walk away ([`ExploreConfig::look_gap_m`]); while the
     /// frontier of the look point being walked to is still left unreachable, that frontier's. As a
-    /// reach of the frontier index [`LOOK_POINT`], searched on `inflated` (the grid of this search);
-    /// the statuses are judged on `plain`, as the stop would be.
+    /// reach of the frontier index [`LOOK_POINT`], searched on `inflated` (the grid of this search)
+    /// among the `frontiers` with the `statuses` that the stop judged ([`Explorer::final_reason`]).
     fn look_point(
         &mut self,
         nav: &NavGrid,
         inflated: &InflatedGrid,
-        plain: &InflatedGrid,
         robot: Cell,
+        frontiers: Vec<Frontier>,
+        statuses: Vec<FrontierStatus>,
     ) -> Option<FrontierReach> {
         let res = nav.resolution_m();
         let max_gap = self.config.look_gap_m / res;
@@ -1171,7 +1179,6 @@ impl Explorer {
             let (dx, dy) = (f64::from(a.ix - b.ix), f64::from(a.iy - b.iy));
             dx * dx + dy * dy <= aside * aside
         };
-        let (frontiers, statuses) = self.frontier_statuses(nav, plain, robot);
         let mut candidates: Vec<Frontier> = frontiers
             .into_iter()
             .zip(statuses)
@@ -1214,7 +1221,7 @@ impl Explorer {
         let reach = match reached {
             Ok(reach) => reach,
             Err(NoFrontierReached::NoFrontiers) if self.readmit_set_aside() => return Search::Retry,
-            Err(NoFrontierReached::NoFrontiers) => return Search::Stop(self.final_reason(nav, plain, robot, 0)),
+            Err(NoFrontierReached::NoFrontiers) => return Search::Stop(self.final_reason(nav, plain, robot, 0).0),
             Err(NoFrontierReached::Unreachable { .. }) if self.readmit_set_aside() => return Search::Retry,
             Err(NoFrontierReached::Unreachable { .. }) if self.blocked_looks < self.config.blocked_look_arounds => {
                 // The way may be blocked by a wall that is not there (a sonar arc across a door):
@@ -1227,13 +1234,13 @@ impl Explorer {
             }
             Err(NoFrontierReached::Unreachable { .. }) if self.trail_may_help() => return Search::Blocked,
             Err(NoFrontierReached::Unreachable { count }) => {
-                let reason = self.final_reason(nav, plain, robot, count);
+                let (reason, frontiers, statuses) = self.final_reason(nav, plain, robot, count);
                 // Only at the final verdict: on the whole trail's grid (which reaches the most), or
                 // on the plain grid when no trail is kept. A stop over the trail's recent piece is
                 // not final: the whole trail is searched next (`search_over_trail`).
                 let look = match reason {
                     StopReason::UnreachableFrontiersRemain { .. } if !self.on_trail || self.on_whole_trail_pass => {
-                        self.look_point(nav, inflated, plain, robot)
+                        self.look_point(nav, inflated, robot, frontiers, statuses)
                     }
                     _ => None,
                 };
