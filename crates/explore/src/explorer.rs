@@ -809,12 +809,7 @@ impl Explorer {
     }
 
     fn is_set_aside(&self, cell: Cell, radius_cells: f64) -> bool {
-        let r2 = radius_cells * radius_cells;
-        self.set_aside.iter().any(|s| {
-            let dx = (s.cell.ix - cell.ix) as f64;
-            let dy = (s.cell.iy - cell.iy) as f64;
-            dx * dx + dy * dy <= r2
-        })
+        self.set_aside.iter().any(|s| within_cells(s.cell, cell, radius_cells))
     }
 
     fn put_aside(&mut self, cell: Cell, reason: SetAsideReason) {
@@ -1175,10 +1170,7 @@ impl Explorer {
             return None;
         }
         let aside = self.config.set_aside_radius_m / res;
-        let near = |a: Cell, b: Cell| {
-            let (dx, dy) = (f64::from(a.ix - b.ix), f64::from(a.iy - b.iy));
-            dx * dx + dy * dy <= aside * aside
-        };
+        let near = |a: Cell, b: Cell| within_cells(a, b, aside);
         let mut candidates: Vec<Frontier> = frontiers
             .into_iter()
             .zip(statuses)
@@ -1337,6 +1329,12 @@ impl Explorer {
             }
         }
     }
+}
+
+/// Whether the centres of `a` and `b` lie within `radius_cells` of each other.
+fn within_cells(a: Cell, b: Cell, radius_cells: f64) -> bool {
+    let (dx, dy) = (f64::from(a.ix - b.ix), f64::from(a.iy - b.iy));
+    dx * dx + dy * dy <= radius_cells * radius_cells
 }
 
 /// The robot's free space: the cells connected to `robot` (8-connected, no corner cutting) over
