@@ -92,6 +92,10 @@ pub struct ExplorationReport {
     /// unreachable, to look at it from there (`explore.look_gap_m`; 0 when off and for a goal
     /// drive).
     pub look_walks: u64,
+    /// Escapes from the inflation planned across walls mapped under the robot's footprint, where
+    /// the cells that lean free led nowhere; each would otherwise have stopped the run "trapped"
+    /// (0 for a goal drive).
+    pub footprint_escapes: u64,
     /// `(step, explored_fraction)` every 100 steps.
     pub coverage: Vec<(usize, f64)>,
     /// Where the frontiers left at the stop lie and why each was not pursued, when the explorer

@@ -332,6 +332,7 @@ pub(crate) fn exploration_report<S: CrawlerSource>(
         steps_over_trail: explorer.map_or(0, Explorer::steps_over_trail),
         sonar_stops: explorer.map_or(0, Explorer::sonar_stops),
         look_walks: explorer.map_or(0, Explorer::look_walks),
+        footprint_escapes: explorer.map_or(0, Explorer::footprint_escapes),
         coverage,
         frontiers_left: explorer.map_or_else(Vec::new, |e| e.frontiers_left().to_vec()),
     }

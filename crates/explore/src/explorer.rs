@@ -30,7 +30,9 @@ use crate::dstar_lite::{CellCost, DStarLite};
 use crate::frontier::{Adjacency, Frontier, detect_frontiers};
 use crate::frontier_left::{FrontierLeft, FrontierStatus};
 use crate::grid_window::{DIAGONAL_COST, STRAIGHT_COST, octile_distance};
-use crate::inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
+use crate::inflation::{
+    InflatedGrid, inflation_radius_cells, nearest_traversable, nearest_traversable_through_footprint,
+};
 use crate::look_point::closest_look_point;
 use crate::nav_grid::{NavCell, NavGrid};
 use crate::pid::{PidConfig, Steer, WaypointFollower};
@@ -286,7 +288,7 @@ pub enum StopReason {
     /// The caller reported a collision ([`Explorer::report_collision`]).
     Collision,
     /// The robot's cell is inside an inflated obstacle and no traversable cell can be reached from
-    /// it over cells that lean free.
+    /// it over cells that lean free, even across the occupied cells under the robot's footprint.
     Trapped,
     /// The sonar stop refused every translation for a whole turn on the spot
     /// (`blocked_look_arounds` decisions in a row, counted again after forgetting the remembered
@@ -457,6 +459,8 @@ pub struct Explorer {
     look: Option<(Cell, Cell)>,
     /// Walks to a look point begun so far.
     look_walks: u64,
+    /// Escapes from the inflation that crossed mapped walls under the robot's footprint.
+    footprint_escapes: u64,
     /// The search in progress runs over the whole trail (`search_over_trail`'s last pass).
     on_whole_trail_pass: bool,
 }
@@ -500,6 +504,7 @@ impl Explorer {
             looked_at: Vec::new(),
             look: None,
             look_walks: 0,
+            footprint_escapes: 0,
             on_whole_trail_pass: false,
         }
     }
@@ -669,6 +674,14 @@ impl Explorer {
     /// run as unreachable, to look at it from there ([`ExploreConfig::look_gap_m`]).
     pub fn look_walks(&self) -> u64 {
         self.look_walks
+    }
+
+    /// Escapes planned across occupied cells under the robot's footprint, because the cells that
+    /// lean free around it led to no traversable cell (a wall mapped through where the robot
+    /// stands; [`crate::inflation::nearest_traversable_through_footprint`]). Without them these
+    /// searches would have stopped the run as [`StopReason::Trapped`].
+    pub fn footprint_escapes(&self) -> u64 {
+        self.footprint_escapes
     }
 
     /// The goals set aside so far, with reasons.
@@ -1135,7 +1148,17 @@ impl Explorer {
         reach_cells: f64,
     ) -> Search {
         if !inflated.is_traversable(robot) {
-            match nearest_traversable(nav, inflated, robot) {
+            // The robot's footprint is crossed only as the last resort, after the trail.
+            let footprint = self.config.robot_radius_m / nav.resolution_m();
+            let way_out = nearest_traversable(nav, inflated, robot).or_else(|| {
+                if self.trail_may_help() {
+                    return None;
+                }
+                let path = nearest_traversable_through_footprint(nav, inflated, robot, footprint);
+                self.footprint_escapes += u64::from(path.is_some());
+                path
+            });
+            match way_out {
                 Some(path) => {
                     self.mode = Mode::Escape;
                     self.follower.set_path(&path[1..], geometry);

@@ -79,7 +79,7 @@ pub use explorer::{
 pub use frontier::{Adjacency, Frontier, detect_frontiers, unexplored_regions};
 pub use frontier_left::{FrontierLeft, FrontierStatus};
 pub use grid_window::GridWindow;
-pub use inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable};
+pub use inflation::{InflatedGrid, inflation_radius_cells, nearest_traversable, nearest_traversable_through_footprint};
 pub use look_point::{LookPoint, closest_look_point};
 pub use nav_grid::{NavCell, NavGrid};
 pub use pid::{HeadingPid, PidConfig, Steer, WaypointFollower};

@@ -484,21 +484,23 @@ fn the_step_guard_lets_an_escape_pass_a_narrowing() {
     assert_eq!(explorer.guarded_steps(), 0, "no escape step was refused");
 }
 
-/// Trapped: the robot's cell is walled in by mapped cells on all eight sides (arcs drawn around
-/// it). Without a trail it stops with `Trapped`; having walked in from the west, it walks out
-/// over its trail; and when nothing can be reached over the trail either (here: no frontier left
-/// at all) the stop is still `Trapped`, not "explored".
+/// Trapped: the robot's cell is walled in by mapped cells, two rings of them (arcs drawn around
+/// it, thicker than its footprint). Without a trail it stops with `Trapped`; having walked in from
+/// the west, it walks out over its trail; and when nothing can be reached over the trail either
+/// (here: no frontier left at all) the stop is still `Trapped`, not "explored". A cage of one ring
+/// lies under the robot's footprint (8 cm, 1.6 cells): it is crossed as the last resort.
 #[test]
 fn a_trapped_robot_walks_out_over_its_trail_or_stops_trapped() {
     let pool = TilePool::new(16);
-    // A walled room ix 0..=20, iy 0..=20; its east end (ix >= 16) unknown unless `all_mapped`.
-    let room = |all_mapped: bool, cage: bool| {
+    // A walled room ix 0..=20, iy 0..=20; its east end (ix >= 16) unknown unless `all_mapped`; a
+    // cage of `rings` rings of occupied cells around (10, 10).
+    let caged_room = |all_mapped: bool, rings: i32| {
         let mut map = OccupancyGrid::new(&GridConfig::default());
         for iy in -1..=21 {
             for ix in -1..=21 {
                 let c = Cell::new(ix, iy);
                 let wall = !(0..=20).contains(&ix) || !(0..=20).contains(&iy);
-                let caged = cage && c != Cell::new(10, 10) && (ix - 10).abs() <= 1 && (iy - 10).abs() <= 1;
+                let caged = c != Cell::new(10, 10) && (ix - 10).abs() <= rings && (iy - 10).abs() <= rings;
                 if wall || caged {
                     map.set_log_odds(c, 3.0, &pool);
                 } else if all_mapped || ix < 16 {
@@ -508,6 +510,7 @@ fn a_trapped_robot_walks_out_over_its_trail_or_stops_trapped() {
         }
         map
     };
+    let room = |all_mapped: bool, cage: bool| caged_room(all_mapped, if cage { 2 } else { 0 });
     let inside = Pose2::new(0.525, 0.525, 0.0);
     let walked_in = |trail_steps: u64| {
         let mut explorer = Explorer::new(ExploreConfig { trail_steps, ..ExploreConfig::default() });
@@ -533,6 +536,24 @@ fn a_trapped_robot_walks_out_over_its_trail_or_stops_trapped() {
 
     let mut explorer = walked_in(ExploreConfig::default().trail_steps);
     assert_eq!(explorer.next_command(&room(true, true), &inside), ExploreDecision::Stop(StopReason::Trapped));
+    assert_eq!(explorer.footprint_escapes(), 0);
+
+    // One ring: with no trail, out across the footprint to the nearest traversable cell.
+    let mut explorer = walked_in(0);
+    let decision = explorer.next_command(&caged_room(false, 1), &inside);
+    assert!(matches!(decision, ExploreDecision::Move(_)), "{decision:?}");
+    assert_eq!(explorer.footprint_escapes(), 1);
+    assert_eq!(explorer.path().first(), Some(&Cell::new(10, 10)));
+    let ring = |c: &Cell| (c.ix - 10).abs().max((c.iy - 10).abs());
+    let path = explorer.path();
+    assert!(path.len() >= 3 && ring(&path[1]) == 1, "across the cage: {path:?}");
+    assert!(path[2..].iter().all(|c| ring(c) >= 2), "then on free cells: {path:?}");
+    // With a trail, the trail comes first.
+    let mut explorer = walked_in(ExploreConfig::default().trail_steps);
+    let decision = explorer.next_command(&caged_room(false, 1), &inside);
+    assert!(matches!(decision, ExploreDecision::Move(_)), "{decision:?}");
+    assert!(explorer.is_on_trail());
+    assert_eq!(explorer.footprint_escapes(), 0);
 }
 
 /// The two-room world with the west room mapped from five poses inside it.

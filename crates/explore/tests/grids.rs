@@ -6,7 +6,7 @@ use explore::region_growing::goal_cells;
 use explore::{
     Adjacency, Frontier, GridWindow, InflatedGrid, NavCell, NavGrid, NoFrontierReached, closest_frontier,
     closest_frontier_costed, connected_space, detect_frontiers, inflation_radius_cells, nearest_traversable,
-    unexplored_regions,
+    nearest_traversable_through_footprint, unexplored_regions,
 };
 use slam_core::Cell;
 use std::collections::BTreeSet;
@@ -133,6 +133,50 @@ fn nearest_free_cell_from_inside_an_inflated_obstacle() {
     let inflated = InflatedGrid::new(&nav, 2.6);
     let out = nearest_traversable(&nav, &inflated, Cell::new(5, 0)).unwrap();
     assert_eq!(out.last(), Some(&Cell::new(5, 3)));
+}
+
+#[test]
+fn a_wall_mapped_under_the_robot_is_crossed_only_within_its_footprint() {
+    // A wall drawn through open space along ix = `wall` (one or two cells thick), and a pocket on
+    // its west side closed by walls (ix = 0, iy = 0, iy = 8) and inside the inflation everywhere.
+    // The robot's estimate sits in the pocket against the drawn wall, at (4, 4); the open space
+    // east of the wall is traversable from ix = 8 (3 cells from ix = 5) or ix = 9.
+    let grid = |thick: i32| {
+        let window = GridWindow::new(Cell::new(0, 0), 14, 9);
+        NavGrid::from_fn(window, RES, move |c| {
+            let drawn = c.ix >= 5 && c.ix < 5 + thick;
+            let pocket_wall = c.ix < 5 && (c.ix == 0 || c.iy == 0 || c.iy == 8);
+            if drawn || pocket_wall { NavCell::Occupied } else { NavCell::Free }
+        })
+    };
+    let start = Cell::new(4, 4);
+    let nav = grid(1);
+    let inflated = InflatedGrid::new(&nav, 2.0);
+    assert!(!inflated.is_traversable(start));
+    assert!(inflated.is_traversable(Cell::new(8, 4)));
+    assert!(!inflated.is_traversable(Cell::new(7, 4)));
+    // Over the cells that lean free there is no way out of the pocket.
+    assert_eq!(nearest_traversable(&nav, &inflated, start), None);
+    assert_eq!(nearest_traversable_through_footprint(&nav, &inflated, start, 0.9), None);
+    // A footprint of 1.6 cells (the crawler's 8 cm on 5 cm cells) covers (5, 3), (5, 4) and
+    // (5, 5): straight east across the wall, 4 moves of 10, is the one cheapest way out.
+    let path = nearest_traversable_through_footprint(&nav, &inflated, start, 1.6).unwrap();
+    let east: Vec<Cell> = (4..=8).map(|ix| Cell::new(ix, 4)).collect();
+    assert_eq!(path, east);
+    // A wall two cells thick reaches beyond the footprint: still trapped.
+    let thick = grid(2);
+    let inflated = InflatedGrid::new(&thick, 2.0);
+    assert_eq!(nearest_traversable_through_footprint(&thick, &inflated, start, 1.6), None);
+    // With a free way out, the footprint changes nothing.
+    let nav = NavGrid::from_fn(GridWindow::new(Cell::new(0, 0), 12, 10), RES, |c| {
+        if c.iy == 0 { NavCell::Occupied } else { NavCell::Free }
+    });
+    let inflated = InflatedGrid::new(&nav, 2.6);
+    let from = Cell::new(5, 1);
+    assert_eq!(
+        nearest_traversable_through_footprint(&nav, &inflated, from, 1.6),
+        nearest_traversable(&nav, &inflated, from)
+    );
 }
 
 /// Free space with a long wall: an unknown patch just behind the wall (close in a straight line,
