@@ -451,7 +451,11 @@ pub struct Explorer {
     steps_over_trail: u64,
     /// The trail was tried in the current search.
     trail_tried: bool,
-    /// The frontiers judged by the decision to stop, with their status.
+    /// The frontiers judged by the latest [`Explorer::final_reason`], with their status; a look
+    /// walk may follow the judgment instead of the stop.
+    judged: Vec<FrontierLeft>,
+    /// The frontiers judged by the decision to stop, once the explorer has stopped for want of a
+    /// frontier to pursue.
     frontiers_left: Vec<FrontierLeft>,
     /// The frontier cells looked at from the nearest reachable cell ([`ExploreConfig::look_gap_m`]).
     looked_at: Vec<Cell>,
@@ -500,6 +504,7 @@ impl Explorer {
             on_whole_trail: false,
             steps_over_trail: 0,
             trail_tried: false,
+            judged: Vec::new(),
             frontiers_left: Vec::new(),
             looked_at: Vec::new(),
             look: None,
@@ -624,7 +629,7 @@ impl Explorer {
         }
         let count = self.frontiers.len();
         // Not judged by `final_reason`: whatever a look walk judged earlier is stale.
-        self.frontiers_left.clear();
+        self.judged.clear();
         self.stop(StopReason::NoProgress { count })
     }
 
@@ -809,11 +814,12 @@ impl Explorer {
     fn stop(&mut self, reason: StopReason) -> ExploreDecision {
         // The frontiers judged by `final_reason` belong to the stops it decides; a look walk judges
         // them too, and a budget, collision or other stop after it must not report them.
-        if !matches!(
+        let judged = std::mem::take(&mut self.judged);
+        if matches!(
             reason,
             StopReason::Explored { .. } | StopReason::UnreachableFrontiersRemain { .. } | StopReason::NoProgress { .. }
         ) {
-            self.frontiers_left.clear();
+            self.frontiers_left = judged;
         }
         self.stopped = Some(reason);
         self.mode = Mode::Stopped;
@@ -877,7 +883,7 @@ impl Explorer {
         let isolated = statuses.iter().filter(|&&s| s == FrontierStatus::Isolated).count();
         let pockets = statuses.iter().filter(|&&s| s == FrontierStatus::Pocket).count();
         let count = all.len() - isolated - pockets;
-        self.frontiers_left = left;
+        self.judged = left;
         let reason = if count == 0 {
             StopReason::Explored { isolated, pockets }
         } else if unreachable == 0 && self.set_aside.iter().any(|s| s.reason == SetAsideReason::NoProgress) {

@@ -865,6 +865,9 @@ fn a_door_drawn_shut_is_opened_by_looking_from_close_by() {
                     let next = cmd.apply(&pose);
                     assert!(!world.collides(next.x_m, next.y_m, explorer.config().robot_radius_m));
                     pose = next;
+                    // A look walk follows a judgment of the frontiers, not a stop: a caller that
+                    // ends the run here (its own budget) must find no frontiers left.
+                    assert!(explorer.frontiers_left().is_empty(), "reported while walking");
                 }
                 ExploreDecision::Stop(reason) => return (reason, map, explorer, walk_began),
             }
