@@ -93,8 +93,8 @@ pub struct ExplorationReport {
     /// drive).
     pub look_walks: u64,
     /// Escapes from the inflation planned across walls mapped under the robot's footprint, where
-    /// the cells that lean free led nowhere; each would otherwise have stopped the run "trapped"
-    /// (0 for a goal drive).
+    /// the cells that lean free and the trail led nowhere (consecutive searches count once); each
+    /// would otherwise have stopped the run "trapped" (0 for a goal drive).
     pub footprint_escapes: u64,
     /// `(step, explored_fraction)` every 100 steps.
     pub coverage: Vec<(usize, f64)>,

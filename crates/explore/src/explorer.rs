@@ -288,7 +288,8 @@ pub enum StopReason {
     /// The caller reported a collision ([`Explorer::report_collision`]).
     Collision,
     /// The robot's cell is inside an inflated obstacle and no traversable cell can be reached from
-    /// it over cells that lean free, even across the occupied cells under the robot's footprint.
+    /// it over cells that lean free, nor over the trail, nor across the occupied cells under the
+    /// robot's footprint.
     Trapped,
     /// The sonar stop refused every translation for a whole turn on the spot
     /// (`blocked_look_arounds` decisions in a row, counted again after forgetting the remembered
@@ -465,6 +466,8 @@ pub struct Explorer {
     look_walks: u64,
     /// Escapes from the inflation that crossed mapped walls under the robot's footprint.
     footprint_escapes: u64,
+    /// The latest search ([`Explorer::searches`]) that planned such an escape.
+    footprint_escape_search: Option<u64>,
     /// The search in progress runs over the whole trail (`search_over_trail`'s last pass).
     on_whole_trail_pass: bool,
 }
@@ -510,6 +513,7 @@ impl Explorer {
             look: None,
             look_walks: 0,
             footprint_escapes: 0,
+            footprint_escape_search: None,
             on_whole_trail_pass: false,
         }
     }
@@ -682,9 +686,10 @@ impl Explorer {
     }
 
     /// Escapes planned across occupied cells under the robot's footprint, because the cells that
-    /// lean free around it led to no traversable cell (a wall mapped through where the robot
-    /// stands; [`crate::inflation::nearest_traversable_through_footprint`]). Without them these
-    /// searches would have stopped the run as [`StopReason::Trapped`].
+    /// lean free around it led to no traversable cell, nor did the trail (a wall mapped through
+    /// where the robot stands; [`crate::inflation::nearest_traversable_through_footprint`]).
+    /// Consecutive searches that plan one count once; without the first of them the run would
+    /// have stopped as [`StopReason::Trapped`].
     pub fn footprint_escapes(&self) -> u64 {
         self.footprint_escapes
     }
@@ -1160,8 +1165,17 @@ impl Explorer {
                 if self.trail_may_help() {
                     return None;
                 }
-                let path = nearest_traversable_through_footprint(nav, inflated, robot, footprint);
-                self.footprint_escapes += u64::from(path.is_some());
+                // The echoes the sonar stop refused stay in the way: the sonars hear them now.
+                let refused: Vec<Cell> = self.refused_echoes().collect();
+                let path = nearest_traversable_through_footprint(nav, inflated, robot, footprint, &refused);
+                if path.is_some() {
+                    // Consecutive searches that cross the footprint are one escape.
+                    let searches = self.searches;
+                    if self.footprint_escape_search.is_none_or(|s| s + 1 < searches) {
+                        self.footprint_escapes += 1;
+                    }
+                    self.footprint_escape_search = Some(searches);
+                }
                 path
             });
             match way_out {

@@ -112,19 +112,21 @@ impl InflatedGrid {
 /// outside the grid. `start` itself may be in any state (the pose estimate may even sit on a
 /// mapped wall).
 pub fn nearest_traversable(nav: &NavGrid, inflated: &InflatedGrid, start: Cell) -> Option<Vec<Cell>> {
-    nearest_traversable_through_footprint(nav, inflated, start, 0.0)
+    nearest_traversable_through_footprint(nav, inflated, start, 0.0, &[])
 }
 
 /// Like [`nearest_traversable`], with every cell within `footprint_radius_cells` of `start`
-/// (centre to centre, boundary included) passable too, whatever the map says: the robot stands
-/// there, so a wall mapped under its body is the map's error or the estimate's. For the robot whose
-/// estimate sits on a wall drawn through open space, where the cells that lean free around it
-/// form a pocket inside the inflation.
+/// (centre to centre, boundary included) passable too, whatever the map says, except the cells of
+/// `blocked` (e.g. echoes the sonars hear now): the robot stands there, so a wall mapped under its
+/// body is the map's error or the estimate's. For the robot whose estimate sits on a wall drawn
+/// through open space, where the cells that lean free around it form a pocket inside the
+/// inflation.
 pub fn nearest_traversable_through_footprint(
     nav: &NavGrid,
     inflated: &InflatedGrid,
     start: Cell,
     footprint_radius_cells: f64,
+    blocked: &[Cell],
 ) -> Option<Vec<Cell>> {
     let window = *nav.window();
     let s = window.index(start)?;
@@ -134,6 +136,9 @@ pub fn nearest_traversable_through_footprint(
         if let Some(i) = window.step(s, dx, dy) {
             passable[i] = true;
         }
+    }
+    for i in blocked.iter().filter_map(|&cell| window.index(cell)).filter(|&i| i != s) {
+        passable[i] = false;
     }
     let mut dist = vec![u32::MAX; window.len()];
     let mut parent = vec![usize::MAX; window.len()];

@@ -548,6 +548,13 @@ fn a_trapped_robot_walks_out_over_its_trail_or_stops_trapped() {
     let path = explorer.path();
     assert!(path.len() >= 3 && ring(&path[1]) == 1, "across the cage: {path:?}");
     assert!(path[2..].iter().all(|c| ring(c) >= 2), "then on free cells: {path:?}");
+    // Searched again from the same cell (the robot did not get out yet): the same escape.
+    let searches = explorer.searches();
+    for _ in 0..12 {
+        assert!(matches!(explorer.next_command(&caged_room(false, 1), &inside), ExploreDecision::Move(_)));
+    }
+    assert!(explorer.searches() > searches + 1, "searched again");
+    assert_eq!(explorer.footprint_escapes(), 1);
     // With a trail, the trail comes first.
     let mut explorer = walked_in(ExploreConfig::default().trail_steps);
     let decision = explorer.next_command(&caged_room(false, 1), &inside);

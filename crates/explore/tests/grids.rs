@@ -157,16 +157,27 @@ fn a_wall_mapped_under_the_robot_is_crossed_only_within_its_footprint() {
     assert!(!inflated.is_traversable(Cell::new(7, 4)));
     // Over the cells that lean free there is no way out of the pocket.
     assert_eq!(nearest_traversable(&nav, &inflated, start), None);
-    assert_eq!(nearest_traversable_through_footprint(&nav, &inflated, start, 0.9), None);
+    assert_eq!(nearest_traversable_through_footprint(&nav, &inflated, start, 0.9, &[]), None);
     // A footprint of 1.6 cells (the crawler's 8 cm on 5 cm cells) covers (5, 3), (5, 4) and
     // (5, 5): straight east across the wall, 4 moves of 10, is the one cheapest way out.
-    let path = nearest_traversable_through_footprint(&nav, &inflated, start, 1.6).unwrap();
+    let path = nearest_traversable_through_footprint(&nav, &inflated, start, 1.6, &[]).unwrap();
     let east: Vec<Cell> = (4..=8).map(|ix| Cell::new(ix, 4)).collect();
     assert_eq!(path, east);
+    // The boundary is included: (5, 4) lies exactly 1 cell away.
+    assert_eq!(nearest_traversable_through_footprint(&nav, &inflated, start, 1.0, &[]), Some(east));
+    // A blocked cell (an echo heard now) stays in the way: around it through the diagonal cell
+    // (5, 5), 1.41 cells away, which a footprint of 1.0 does not cover. No corner is cut, so the
+    // step onto (5, 5) comes from (4, 5): 10 + 10 + 3 x 10.
+    let echo = [Cell::new(5, 4)];
+    let around = nearest_traversable_through_footprint(&nav, &inflated, start, 1.6, &echo).unwrap();
+    assert_eq!(around.len(), 6, "{around:?}");
+    assert!(around.contains(&Cell::new(5, 5)) || around.contains(&Cell::new(5, 3)), "{around:?}");
+    assert!(!around.contains(&Cell::new(5, 4)));
+    assert_eq!(nearest_traversable_through_footprint(&nav, &inflated, start, 1.0, &echo), None);
     // A wall two cells thick reaches beyond the footprint: still trapped.
     let thick = grid(2);
     let inflated = InflatedGrid::new(&thick, 2.0);
-    assert_eq!(nearest_traversable_through_footprint(&thick, &inflated, start, 1.6), None);
+    assert_eq!(nearest_traversable_through_footprint(&thick, &inflated, start, 1.6, &[]), None);
     // With a free way out, the footprint changes nothing.
     let nav = NavGrid::from_fn(GridWindow::new(Cell::new(0, 0), 12, 10), RES, |c| {
         if c.iy == 0 { NavCell::Occupied } else { NavCell::Free }
@@ -174,7 +185,7 @@ fn a_wall_mapped_under_the_robot_is_crossed_only_within_its_footprint() {
     let inflated = InflatedGrid::new(&nav, 2.6);
     let from = Cell::new(5, 1);
     assert_eq!(
-        nearest_traversable_through_footprint(&nav, &inflated, from, 1.6),
+        nearest_traversable_through_footprint(&nav, &inflated, from, 1.6, &[]),
         nearest_traversable(&nav, &inflated, from)
     );
 }
