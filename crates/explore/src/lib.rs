@@ -6,7 +6,8 @@
 //! - [`nav_grid`]: a dense three-valued snapshot of the tiled [`OccupancyGrid`](slam_core::OccupancyGrid)
 //!   over its written bounds, on which everything else plans;
 //! - [`inflation`]: obstacles grown by the robot's radius plus a margin (a disc), and the way out
-//!   when the estimated pose lies inside an inflated obstacle;
+//!   when the estimated pose lies inside an inflated obstacle (across the robot's footprint as the last
+//!   resort);
 //! - [`frontier`]: free cells next to unexplored cells, grouped into frontiers with a size and the
 //!   number of unexplored cells behind them;
 //! - [`region_growing`]: the closest frontier by path (Dijkstra-ordered region growing);
