@@ -4,7 +4,9 @@
 //! ([`InflatedGrid`]), detect frontiers (keeping those with at least `min_unexplored_cells`
 //! unexplored cells behind them), then
 //! 1. if the pose lies inside an inflated obstacle, walk the shortest way to the nearest traversable
-//!    cell first ([`nearest_traversable`]);
+//!    cell first ([`nearest_traversable`], over cells that lean free; then over the [`Trail`]; as
+//!    the last resort across the occupied cells under the robot's footprint,
+//!    [`nearest_traversable_through_footprint`], before stopping trapped);
 //! 2. find the closest frontier by path ([`closest_frontier_costed`]); if none can be reached,
 //!    turn on the spot up to `blocked_look_arounds` times (a sonar arc may close a door for one
 //!    search), then plan over the robot's own [`Trail`] as well (`trail_steps`: an arc
