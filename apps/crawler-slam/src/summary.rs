@@ -1,6 +1,11 @@
 //! The sweep's summary: one row per (world, filter, seed), and per (world, filter) the median and
 //! interquartile range over seeds. Written as `summary.csv` (rows), `aggregate.csv` and
 //! `summary.json` (both), and printed as a table.
+//!
+//! Every filter of a run sees the same readings, so each filter after the first is also compared
+//! with the first run by run ([`PairedAte`]): the spread of one filter's ATE over seeds is mostly
+//! the seeds' (the paths and worlds differ), and the run-by-run difference takes it out. In
+//! exploration only the first filter drives, so the others ride along on its path.
 
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
@@ -135,6 +140,50 @@ pub struct Spread {
     pub iqr: f64,
 }
 
+/// ATE differences of this size or smaller count as ties in [`PairedAte`], metres.
+pub const PAIRED_TIE_M: f64 = 0.01;
+
+/// A filter's ATE against the sweep's first filter in the same runs (identical readings).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PairedAte {
+    /// Runs in which both filters have a finite ATE.
+    pub pairs: usize,
+    /// Mean of this filter's ATE minus the first filter's, metres (negative: this one is better).
+    pub mean_difference_m: f64,
+    /// Standard error of that mean: the differences' sample standard deviation over
+    /// `sqrt(pairs)` (0 with a single pair).
+    pub standard_error_m: f64,
+    /// Runs in which this filter's ATE is lower by more than [`PAIRED_TIE_M`].
+    pub better: usize,
+    /// Runs in which it is higher by more than [`PAIRED_TIE_M`].
+    pub worse: usize,
+}
+
+impl PairedAte {
+    /// The comparison of run-by-run differences (this filter's ATE minus the first's); `None`
+    /// without any.
+    pub fn from_differences(differences: &[f64]) -> Option<Self> {
+        let n = differences.len();
+        if n == 0 {
+            return None;
+        }
+        let mean = differences.iter().sum::<f64>() / n as f64;
+        let standard_error_m = if n > 1 {
+            let variance = differences.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+            (variance / n as f64).sqrt()
+        } else {
+            0.0
+        };
+        Some(Self {
+            pairs: n,
+            mean_difference_m: mean,
+            standard_error_m,
+            better: differences.iter().filter(|&&d| d < -PAIRED_TIE_M).count(),
+            worse: differences.iter().filter(|&&d| d > PAIRED_TIE_M).count(),
+        })
+    }
+}
+
 /// The aggregate of one (world, filter) over its seeds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AggregateRow {
@@ -146,6 +195,10 @@ pub struct AggregateRow {
     pub seeds: usize,
     /// Median and IQR per metric, by metric name (metrics without values are left out).
     pub metrics: Vec<(String, Spread)>,
+    /// The ATE against the sweep's first filter, run by run; `None` for the first filter itself
+    /// and when no run holds both (absent in summaries made before it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paired_ate_vs_first: Option<PairedAte>,
 }
 
 impl AggregateRow {
@@ -190,9 +243,23 @@ pub fn aggregate(rows: &[SummaryRow]) -> Vec<AggregateRow> {
                     Some((name.to_string(), spread))
                 })
                 .collect();
-            AggregateRow { world, filter, seeds: group.len(), metrics }
+            let paired_ate_vs_first = (filter_index > 0).then(|| paired_ate(rows, &group)).flatten();
+            AggregateRow { world, filter, seeds: group.len(), metrics, paired_ate_vs_first }
         })
         .collect()
+}
+
+/// The group's ATE against the first filter's (`filter_index` 0) in the same runs and world.
+fn paired_ate(rows: &[SummaryRow], group: &[&SummaryRow]) -> Option<PairedAte> {
+    let differences: Vec<f64> = group
+        .iter()
+        .filter_map(|r| {
+            let first = rows.iter().find(|f| f.run == r.run && f.world == r.world && f.filter_index == 0)?;
+            let d = r.ate_rmse_m - first.ate_rmse_m;
+            d.is_finite().then_some(d)
+        })
+        .collect();
+    PairedAte::from_differences(&differences)
 }
 
 /// Both tables, as `summary.json`.
@@ -246,11 +313,20 @@ impl Summary {
         serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
     }
 
-    /// The aggregate as a terminal table.
+    /// The aggregate as a terminal table. The last column is [`PairedAte`]: the mean ATE
+    /// difference against the first filter, its standard error, and the runs better / worse.
     pub fn table(&self) -> String {
         let mut out = format!(
-            "{:<28} {:<34} {:>5} {:>15} {:>15} {:>13} {:>9} {:>9}\n",
-            "world", "filter", "seeds", "ATE m [IQR]", "final m [IQR]", "map F1", "DR ATE m", "ms/step"
+            "{:<28} {:<34} {:>5} {:>15} {:>15} {:>13} {:>9} {:>9} {:>26}\n",
+            "world",
+            "filter",
+            "seeds",
+            "ATE m [IQR]",
+            "final m [IQR]",
+            "map F1",
+            "DR ATE m",
+            "ms/step",
+            "ATE - 1st m (SE) +/-"
         );
         let cell = |s: Option<Spread>, digits: usize| {
             s.map_or("-".to_string(), |s| format!("{:.d$} [{:.d$}]", s.median, s.iqr, d = digits))
@@ -259,7 +335,7 @@ impl Summary {
             let world = Path::new(&g.world).file_name().map_or(g.world.clone(), |f| f.to_string_lossy().into_owned());
             let _ = writeln!(
                 out,
-                "{:<28} {:<34} {:>5} {:>15} {:>15} {:>13} {:>9} {:>9}",
+                "{:<28} {:<34} {:>5} {:>15} {:>15} {:>13} {:>9} {:>9} {:>26}",
                 world,
                 g.filter,
                 g.seeds,
@@ -268,6 +344,10 @@ impl Summary {
                 cell(g.get("map_f1"), 2),
                 g.get("dr_ate_rmse_m").map_or("-".into(), |s| format!("{:.3}", s.median)),
                 g.get("ms_per_step").map_or("-".into(), |s| format!("{:.2}", s.median)),
+                g.paired_ate_vs_first.map_or("-".into(), |p| format!(
+                    "{:+.3} ({:.3}) {}/{}",
+                    p.mean_difference_m, p.standard_error_m, p.better, p.worse
+                )),
             );
         }
         out
@@ -335,11 +415,54 @@ mod tests {
         assert!((f0.get("ate_rmse_m").unwrap().median - 0.2).abs() < 1e-12);
         assert!((f0.get("ate_rmse_m").unwrap().iqr - 0.1).abs() < 1e-12);
         assert!(f0.get("heading_rmse_rad").is_none());
+        assert_eq!(f0.paired_ate_vs_first, None);
+        // f1 ran in run 0 only: 2.0 - 0.1, a single pair.
+        let p = s.aggregate[1].paired_ate_vs_first.unwrap();
+        assert_eq!((p.pairs, p.better, p.worse, p.standard_error_m), (1, 0, 1, 0.0));
+        assert!((p.mean_difference_m - 1.9).abs() < 1e-12);
         let dir = tempfile::tempdir().unwrap();
         s.write(dir.path()).unwrap();
         assert_eq!(Summary::read(dir.path()).unwrap(), s);
         let csv = std::fs::read_to_string(dir.path().join("summary.csv")).unwrap();
         assert!(csv.starts_with("run,world,filter_index,filter,seed,"));
         assert_eq!(csv.lines().count(), 5);
+    }
+
+    #[test]
+    fn later_filters_are_compared_with_the_first_run_by_run() {
+        let mut rows = Vec::new();
+        for (run, (first, second)) in [(1.0, 0.6), (2.0, 2.0), (3.0, 3.2)].into_iter().enumerate() {
+            rows.push(row(run, 0, run as u64, first));
+            rows.push(row(run, 1, run as u64, second));
+        }
+        // Not pairs: a run of another world with the same index, a run without the first filter,
+        // and an ATE that is not finite.
+        let mut other_world = row(0, 1, 9, 0.0);
+        other_world.world = "other.toml".into();
+        rows.extend([other_world, row(3, 1, 3, 0.0), row(4, 0, 4, 1.0), row(4, 1, 4, f64::NAN)]);
+        let s = Summary::new(rows);
+        let p = s.aggregate.iter().find(|g| g.filter == "f1" && g.world == "w.toml").unwrap().paired_ate_vs_first;
+        let p = p.unwrap();
+        // Differences -0.4, 0 and +0.2: mean -1/15; deviations -1/3, 1/15, 4/15, whose squares sum
+        // to 0.18667, so the variance is 0.09333 and the standard error sqrt(0.09333 / 3) = 0.17638.
+        assert_eq!((p.pairs, p.better, p.worse), (3, 1, 1));
+        assert!((p.mean_difference_m + 1.0 / 15.0).abs() < 1e-12, "{p:?}");
+        assert!((p.standard_error_m - 0.176383).abs() < 1e-6, "{p:?}");
+        // The other world's f1 has no first filter to compare with.
+        let other = s.aggregate.iter().find(|g| g.world == "other.toml").unwrap();
+        assert_eq!(other.paired_ate_vs_first, None);
+        let table = s.table();
+        assert!(table.contains("ATE - 1st m (SE) +/-") && table.contains("-0.067 (0.176) 1/1"), "{table}");
+        // A tie within 1 cm counts neither way.
+        let q = PairedAte::from_differences(&[0.01, -0.01, 0.0100001]).unwrap();
+        assert_eq!((q.better, q.worse), (0, 1));
+        assert_eq!(PairedAte::from_differences(&[]), None);
+    }
+
+    #[test]
+    fn summaries_written_before_the_paired_comparison_still_read() {
+        let json = r#"{"world": "w", "filter": "f", "seeds": 1, "metrics": []}"#;
+        let row: AggregateRow = serde_json::from_str(json).unwrap();
+        assert_eq!(row.paired_ate_vs_first, None);
     }
 }
