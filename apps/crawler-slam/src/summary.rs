@@ -326,7 +326,7 @@ impl Summary {
             "map F1",
             "DR ATE m",
             "ms/step",
-            "ATE - 1st m (SE) +/-"
+            "ATE - 1st m (SE) b/w"
         );
         let cell = |s: Option<Spread>, digits: usize| {
             s.map_or("-".to_string(), |s| format!("{:.d$} [{:.d$}]", s.median, s.iqr, d = digits))
@@ -452,7 +452,7 @@ mod tests {
         let other = s.aggregate.iter().find(|g| g.world == "other.toml").unwrap();
         assert_eq!(other.paired_ate_vs_first, None);
         let table = s.table();
-        assert!(table.contains("ATE - 1st m (SE) +/-") && table.contains("-0.067 (0.176) 1/1"), "{table}");
+        assert!(table.contains("ATE - 1st m (SE) b/w") && table.contains("-0.067 (0.176) 1/1"), "{table}");
         // A tie within 1 cm counts neither way.
         let q = PairedAte::from_differences(&[0.01, -0.01, 0.0100001]).unwrap();
         assert_eq!((q.better, q.worse), (0, 1));
