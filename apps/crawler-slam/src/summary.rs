@@ -143,6 +143,10 @@ pub struct Spread {
 /// ATE differences of this size or smaller count as ties in [`PairedAte`], metres.
 pub const PAIRED_TIE_M: f64 = 0.01;
 
+/// Rounding slack of the tie line, metres: a difference of two ATEs that differ by exactly
+/// [`PAIRED_TIE_M`] in their printed digits (1.21 - 1.20 is 0.010000000000000009) is still a tie.
+const PAIRED_TIE_SLACK_M: f64 = 1e-9;
+
 /// A filter's ATE against the sweep's first filter in the same runs (identical readings).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PairedAte {
@@ -178,8 +182,8 @@ impl PairedAte {
             pairs: n,
             mean_difference_m: mean,
             standard_error_m,
-            better: differences.iter().filter(|&&d| d < -PAIRED_TIE_M).count(),
-            worse: differences.iter().filter(|&&d| d > PAIRED_TIE_M).count(),
+            better: differences.iter().filter(|&&d| d < -(PAIRED_TIE_M + PAIRED_TIE_SLACK_M)).count(),
+            worse: differences.iter().filter(|&&d| d > PAIRED_TIE_M + PAIRED_TIE_SLACK_M).count(),
         })
     }
 }
@@ -453,8 +457,8 @@ mod tests {
         assert_eq!(other.paired_ate_vs_first, None);
         let table = s.table();
         assert!(table.contains("ATE - 1st m (SE) b/w") && table.contains("-0.067 (0.176) 1/1"), "{table}");
-        // A tie within 1 cm counts neither way.
-        let q = PairedAte::from_differences(&[0.01, -0.01, 0.0100001]).unwrap();
+        // A tie within 1 cm counts neither way, also when the subtraction rounds just past it.
+        let q = PairedAte::from_differences(&[0.01, -0.01, 0.0100001, 1.21 - 1.20, 0.30 - 0.31]).unwrap();
         assert_eq!((q.better, q.worse), (0, 1));
         assert_eq!(PairedAte::from_differences(&[]), None);
     }
