@@ -31,7 +31,8 @@ use crate::clearance::clearance_costs;
 use crate::dstar_lite::{CellCost, DStarLite};
 use crate::frontier::{Adjacency, Frontier, detect_frontiers};
 use crate::frontier_left::{FrontierLeft, FrontierStatus};
-use crate::grid_window::{DIAGONAL_COST, STRAIGHT_COST, octile_distance};
+use crate::goal_progress::GoalProgress;
+use crate::grid_window::{DIAGONAL_COST, octile_distance};
 use crate::inflation::{
     InflatedGrid, inflation_radius_cells, nearest_traversable, nearest_traversable_through_footprint,
 };
@@ -371,14 +372,6 @@ pub enum Mode {
     Stopped,
 }
 
-/// The goal being pursued and how its path cost developed.
-#[derive(Debug, Clone, Copy)]
-struct Target {
-    goal: Cell,
-    best_cost: u32,
-    stalls: u32,
-}
-
 /// The result of one search.
 enum Search {
     /// The follower holds fresh waypoints.
@@ -415,7 +408,8 @@ pub struct Explorer {
     frontiers: Vec<Frontier>,
     goal: Option<Cell>,
     path: Vec<Cell>,
-    target: Option<Target>,
+    /// Whether the goals chosen lately get closer.
+    progress: GoalProgress,
     planner: Option<DStarLite>,
     set_aside: Vec<SetAside>,
     /// Set-aside goals that were given another chance, kept to count rounds.
@@ -489,7 +483,7 @@ impl Explorer {
             frontiers: Vec::new(),
             goal: None,
             path: Vec::new(),
-            target: None,
+            progress: GoalProgress::new(),
             planner: None,
             set_aside: Vec::new(),
             readmitted: Vec::new(),
@@ -842,7 +836,7 @@ impl Explorer {
         let near = |s: &&SetAside| (s.cell.ix - cell.ix).abs() <= 2 && (s.cell.iy - cell.iy).abs() <= 2;
         let round = 1 + self.readmitted.iter().filter(near).map(|s| s.round).max().unwrap_or(0);
         self.set_aside.push(SetAside { cell, reason, at_step: self.steps, round });
-        self.target = None;
+        self.progress.forget(cell);
         self.planner = None;
         self.goal = None;
     }
@@ -1085,7 +1079,7 @@ impl Explorer {
                 Search::Blocked => {
                     self.on_trail = true;
                     // Costs over the trail are not comparable with those without it.
-                    self.target = None;
+                    self.progress.clear();
                     self.search_over_trail(&nav, plain, robot, &geometry, reach_cells)
                 }
                 other => (other, plain),
@@ -1139,7 +1133,7 @@ impl Explorer {
     fn leave_trail(&mut self) {
         self.on_trail = false;
         self.on_whole_trail = false;
-        self.target = None;
+        self.progress.clear();
     }
 
     /// Whether a blocked search may be retried over the trail: allowed, and neither in use nor
@@ -1299,7 +1293,7 @@ impl Explorer {
                 self.looked_at.push(cell);
             }
             self.blocked_looks = 0;
-            self.target = None;
+            self.progress.clear();
             return Search::Retry;
         }
         let goal = reach.goal;
@@ -1308,22 +1302,11 @@ impl Explorer {
         }
 
         // Progress bookkeeping: the same goal (within a cell) must get closer by a cell.
-        match &mut self.target {
-            Some(t) if octile_distance(t.goal, goal) <= 1.5 => {
-                if reach.path_cost + STRAIGHT_COST <= t.best_cost {
-                    t.best_cost = reach.path_cost;
-                    t.stalls = 0;
-                } else {
-                    t.stalls += 1;
-                }
-                t.goal = goal;
-            }
-            _ => {
-                self.target = Some(Target { goal, best_cost: reach.path_cost, stalls: 0 });
-                self.follower.clear();
-            }
+        let progress = self.progress.record(goal, reach.path_cost);
+        if progress.switched {
+            self.follower.clear();
         }
-        if self.target.is_some_and(|t| t.stalls >= self.config.no_progress_attempts) {
+        if progress.stalls >= self.config.no_progress_attempts {
             self.put_aside(goal, SetAsideReason::NoProgress);
             return Search::Retry;
         }

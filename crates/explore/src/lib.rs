@@ -20,6 +20,7 @@
 //! - [`sonar_stop`]: the sonars as a bumper, refusing steps into echoes the map does not show;
 //! - [`echo_memory`]: the echoes of the last steps in the body frame, so that the bumper still
 //!   hears an obstacle a turn has taken out of every cone;
+//! - [`goal_progress`]: whether the goals chosen lately get closer, to set aside those that do not;
 //! - [`explorer`]: the loop that ties them together, one command per call, and always says why it
 //!   stops;
 //! - [`frontier_left`]: the frontiers left at such a stop, where they are and why each was not
@@ -63,6 +64,7 @@ pub mod echo_memory;
 pub mod explorer;
 pub mod frontier;
 pub mod frontier_left;
+pub mod goal_progress;
 pub mod grid_window;
 pub mod inflation;
 pub mod look_point;
