@@ -22,7 +22,8 @@
 //!    caller measures and updates the filter after each), then search again.
 //!
 //! A goal whose path cost has not shrunk for `no_progress_attempts` searches in a row (including
-//! looking around on arrival while the frontier persists), or that D* Lite finds unreachable, is
+//! looking around on arrival while the frontier persists, and counted across switches to other
+//! goals and back, [`goal_progress`](crate::goal_progress)), or that D* Lite finds unreachable, is
 //! set aside: frontier cells within `set_aside_radius_m` of it are ignored from then on, and the
 //! reason is recorded ([`Explorer::set_aside`]). Every stop carries a [`StopReason`]; `Explored`
 //! means that no frontier is left in the robot's connected free space ([`connected_space`]).
@@ -81,7 +82,8 @@ pub struct ExploreConfig {
     pub steps_per_plan: u32,
     /// Consecutive searches without the goal's path cost shrinking by at least a cell before the
     /// goal is set aside (default 6: six 15-degree looks sweep the four sonars over every
-    /// direction).
+    /// direction). The count of each of the last goals goes on when the search comes back to it
+    /// ([`GoalProgress`](crate::goal_progress::GoalProgress)).
     pub no_progress_attempts: u32,
     /// Frontier cells within this distance of a set-aside goal are ignored, metres (default 0.5).
     pub set_aside_radius_m: f64,

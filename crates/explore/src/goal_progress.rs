@@ -7,6 +7,10 @@
 //! - chosen again after another goal, its cost must beat the one it had when last chosen (the
 //!   robot went elsewhere meanwhile and may come back from far), and its count of stalls goes on.
 //!
+//! A goal within 1.5 cells of more than one remembered goal (they move a cell at a time as the map
+//! changes) continues the one recorded first. Continuing the latest one and merging the others into
+//! it was measured too, and did not do better (`docs/experiments.md`, 2026-12-22).
+//!
 //! The last [`GoalProgress::REMEMBERED`] goals are kept. With only the current one, a goal that
 //! flickers in and out of reach made the search alternate between it and a farther one, every
 //! switch restarted the count, and neither was ever set aside: loop seed 1 with
