@@ -382,9 +382,9 @@ fn exploring_the_loop_mostly_stops_by_itself_and_without_collisions() {
 /// 0.9375 after 3523 steps, LF ATE 0.187 m against 5.86 m, with the progress of the last four goals
 /// (2026-12-22; before it 0.9004 after 3590 steps, with the remembered echoes of the sonar stop;
 /// before them 0.950 after 3384 steps; 0.898 with the occupied band centred on the echo, before
-/// 2026-12-21). Of 36 seeds, 17 stop "explored" at 0.9 or more without collision (22 before the
-/// goals' progress, which meet the final ATE term as well; 17 before the look points; the running ATE was last counted before the remembered echoes: 8 of
-/// 16; `docs/experiments.md`).
+/// 2026-12-21). Of 36 seeds, 17 meet the stop, coverage, collision and final ATE terms (22 before
+/// the goals' progress, 17 before the look points; the running ATE was last counted before the
+/// remembered echoes: 8 of 16; `docs/experiments.md`).
 #[test]
 fn issue_5_check_1_loop_is_explored_to_90_percent() {
     let (r, running) = explore_loop_seed_1();
