@@ -21,12 +21,13 @@
 //! 4. follow the path with the [`WaypointFollower`] for at most `steps_per_plan` commands (the
 //!    caller measures and updates the filter after each), then search again.
 //!
-//! A goal whose path cost has not shrunk for `no_progress_attempts` searches in a row (including
-//! looking around on arrival while the frontier persists, and counted across switches to other
-//! goals and back, [`goal_progress`](crate::goal_progress)), or that D* Lite finds unreachable, is
-//! set aside: frontier cells within `set_aside_radius_m` of it are ignored from then on, and the
-//! reason is recorded ([`Explorer::set_aside`]). Every stop carries a [`StopReason`]; `Explored`
-//! means that no frontier is left in the robot's connected free space ([`connected_space`]).
+//! A goal whose path cost has not shrunk for `no_progress_attempts` of the searches that chose it
+//! (including looking around on arrival while the frontier persists, and counted across switches
+//! to other goals and back, [`goal_progress`](crate::goal_progress)), or that D* Lite finds
+//! unreachable, is set aside: frontier cells within `set_aside_radius_m` of it are ignored from then
+//! on, and the reason is recorded ([`Explorer::set_aside`]). Every stop carries a [`StopReason`];
+//! `Explored` means that no frontier is left in the robot's connected free space
+//! ([`connected_space`]).
 
 use crate::clearance::clearance_costs;
 use crate::dstar_lite::{CellCost, DStarLite};
@@ -80,7 +81,7 @@ pub struct ExploreConfig {
     /// Commands issued from one plan before the frontier search runs again (default 5, the seed's
     /// five steps).
     pub steps_per_plan: u32,
-    /// Consecutive searches without the goal's path cost shrinking by at least a cell before the
+    /// Searches that chose a goal without its path cost shrinking by at least a cell before the
     /// goal is set aside (default 6: six 15-degree looks sweep the four sonars over every
     /// direction). The count of each of the last goals goes on when the search comes back to it
     /// ([`GoalProgress`](crate::goal_progress::GoalProgress)).
@@ -340,7 +341,7 @@ impl std::fmt::Display for StopReason {
 pub enum SetAsideReason {
     /// Region growing reached it but D* Lite found no path.
     Unreachable,
-    /// Its path cost did not shrink for `no_progress_attempts` searches in a row.
+    /// Its path cost did not shrink for `no_progress_attempts` of the searches that chose it.
     NoProgress,
 }
 

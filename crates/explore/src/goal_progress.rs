@@ -7,9 +7,13 @@
 //! - chosen again after another goal, its cost must beat the one it had when last chosen (the
 //!   robot went elsewhere meanwhile and may come back from far), and its count of stalls goes on.
 //!
-//! A goal within 1.5 cells of more than one remembered goal (they move a cell at a time as the map
-//! changes) continues the one recorded first. Continuing the latest one and merging the others into
-//! it was measured too, and did not do better (`docs/experiments.md`, 2026-12-22).
+//! Once the current goal is set aside, the next choice is a switch. A goal within 1.5 cells of more
+//! than one remembered goal (they move a cell at a time as the map changes) continues the one
+//! chosen least recently, and the other stays remembered; a goal that goes on near both then
+//! alternates between the two records and takes eleven choices instead of six to be set aside.
+//! Continuing the current goal, or the earliest, and merging the others into it ends that, but
+//! was left: with either, loop seed 1 stopped at 0.917 with two frontiers unreachable, and check 1
+//! of issue 5 failed (`docs/experiments.md`, 2026-12-22).
 //!
 //! The last [`GoalProgress::REMEMBERED`] goals are kept. With only the current one, a goal that
 //! flickers in and out of reach made the search alternate between it and a farther one, every
@@ -48,6 +52,8 @@ pub struct GoalRecord {
 #[derive(Debug, Clone, Default)]
 pub struct GoalProgress {
     targets: Vec<Target>,
+    /// The last of `targets` is the goal the latest search chose (not set aside since).
+    last_is_current: bool,
 }
 
 impl GoalProgress {
@@ -62,8 +68,9 @@ impl GoalProgress {
     /// Records that a search chose `goal` at path cost `cost` (tenths of a cell) and says how
     /// often in a row this goal has not come closer.
     pub fn record(&mut self, goal: Cell, cost: u32) -> GoalRecord {
-        let last = self.targets.len().checked_sub(1);
-        let found = self.targets.iter().position(|t| octile_distance(t.goal, goal) <= SAME_GOAL_CELLS);
+        let last = self.targets.len().checked_sub(1).filter(|_| self.last_is_current);
+        let same = |t: &Target| octile_distance(t.goal, goal) <= SAME_GOAL_CELLS;
+        let found = self.targets.iter().position(same);
         let closer = |than: u32| cost + STRAIGHT_COST <= than;
         let target = match found {
             Some(i) if Some(i) == last => {
@@ -81,6 +88,7 @@ impl GoalProgress {
             None => Target { goal, best_cost: cost, last_cost: cost, stalls: 0 },
         };
         self.targets.push(Target { goal, last_cost: cost, ..target });
+        self.last_is_current = true;
         if self.targets.len() > Self::REMEMBERED {
             self.targets.remove(0);
         }
@@ -89,7 +97,12 @@ impl GoalProgress {
 
     /// Forgets the goal at `cell` (set aside: if it is chosen again, it starts afresh).
     pub fn forget(&mut self, cell: Cell) {
-        self.targets.retain(|t| octile_distance(t.goal, cell) > SAME_GOAL_CELLS);
+        let near = |t: &Target| octile_distance(t.goal, cell) <= SAME_GOAL_CELLS;
+        // The goal chosen before the current one is not current when the current is set aside.
+        if self.targets.last().is_some_and(near) {
+            self.last_is_current = false;
+        }
+        self.targets.retain(|t| !near(t));
     }
 
     /// Forgets every goal (the costs that follow are not comparable with the recorded ones).
@@ -151,6 +164,19 @@ mod tests {
         // Chosen again after B at a lower cost than when last chosen (235): progress.
         p.record(B, 90);
         assert_eq!(p.record(A, 225), rec(0, true));
+    }
+
+    #[test]
+    fn after_a_set_aside_the_goal_before_it_is_chosen_again_as_a_switch() {
+        let mut p = GoalProgress::new();
+        p.record(B, 100);
+        p.record(B, 80);
+        p.record(B, 85);
+        p.record(A, 50);
+        p.forget(A);
+        // B was last chosen at 85, and 75 is a straight move nearer: progress, after a switch.
+        assert_eq!(p.record(B, 75), rec(0, true));
+        assert_eq!(p.record(B, 75), rec(1, false));
     }
 
     #[test]
