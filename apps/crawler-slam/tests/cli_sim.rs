@@ -315,10 +315,9 @@ fn explore_loop_seed_1() -> (serde_json::Value, Vec<(usize, f64, f64)>) {
 /// from step 184 on with the occupied band centred on the echo; seed 1's was up to 5.9 cm worse
 /// until step 454 before the known-free arc rule); at most one of the 8 runs ends on a collision
 /// (measured: none; 1 before the sonar stop, seed 6; 5 without the clearance costs); and half of
-/// them map at least 88 % of the reachable free space (measured 2026-12-22 with the progress of the
-/// last four goals: the fifth of eight 0.921, best 0.968; 2026-12-21 with the look points: the fifth
-/// of eight 0.918, best 0.928, seed 3 0.928 where it stopped at 0.764 with frontiers unreachable
-/// before them; earlier the fifth of eight 0.907, 0.898 with the centred band, 0.849
+/// them map at least 88 % of the reachable free space (measured 2026-12-21 with the look points:
+/// the fifth of eight 0.918, best 0.928, seed 3 0.928 where it stopped at 0.764 with frontiers
+/// unreachable before them; earlier the fifth of eight 0.907, 0.898 with the centred band, 0.849
 /// before the known-free arc rule, 0.853 before the sonar stop; with the trail of the last 1000
 /// commands only, 0.798).
 #[test]
@@ -379,12 +378,11 @@ fn exploring_the_loop_mostly_stops_by_itself_and_without_collisions() {
 /// Issue 5's full check 1: `sim --explore --steps 6000 --seed 1` on the loop stops with
 /// `explored`, at least 90 % of the reachable free space mapped and no collision, and the filter's
 /// running ATE stays below dead reckoning's at every step from the 100th on. Measured: explored
-/// 0.9375 after 3523 steps, LF ATE 0.187 m against 5.86 m, with the progress of the last four goals
-/// (2026-12-22; before it 0.9004 after 3590 steps, with the remembered echoes of the sonar stop;
-/// before them 0.950 after 3384 steps; 0.898 with the occupied band centred on the echo, before
-/// 2026-12-21). Of 36 seeds, 17 meet the stop, coverage, collision and final ATE terms (22 before
-/// the goals' progress, 17 before the look points; the running ATE was last counted before the
-/// remembered echoes: 8 of 16; `docs/experiments.md`).
+/// 0.9004 after 3590 steps, LF ATE 0.290 m against 6.67 m, with the remembered echoes of the sonar
+/// stop (before them: 0.950 after 3384 steps; 0.898 with the occupied band centred on the echo,
+/// before 2026-12-21). Of 36 seeds, 22 meet the stop, coverage, collision and final ATE terms (17
+/// before the look points; the running ATE was last counted before the remembered echoes: 8 of
+/// 16; `docs/experiments.md`).
 #[test]
 fn issue_5_check_1_loop_is_explored_to_90_percent() {
     let (r, running) = explore_loop_seed_1();

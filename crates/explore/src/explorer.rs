@@ -22,12 +22,12 @@
 //!    caller measures and updates the filter after each), then search again.
 //!
 //! A goal whose path cost has not shrunk for `no_progress_attempts` of the searches that chose it
-//! (including looking around on arrival while the frontier persists, and counted across switches
-//! to other goals and back, [`goal_progress`](crate::goal_progress)), or that D* Lite finds
-//! unreachable, is set aside: frontier cells within `set_aside_radius_m` of it are ignored from then
-//! on, and the reason is recorded ([`Explorer::set_aside`]). Every stop carries a [`StopReason`];
-//! `Explored` means that no frontier is left in the robot's connected free space
-//! ([`connected_space`]).
+//! (including looking around on arrival while the frontier persists, and, with `remembered_goals`
+//! above 1, across switches to other goals and back, [`goal_progress`](crate::goal_progress)), or
+//! that D* Lite finds unreachable, is set aside: frontier cells within `set_aside_radius_m` of it
+//! are ignored from then on, and the reason is recorded ([`Explorer::set_aside`]). Every stop
+//! carries a [`StopReason`]; `Explored` means that no frontier is left in the robot's connected
+//! free space ([`connected_space`]).
 
 use crate::clearance::clearance_costs;
 use crate::dstar_lite::{CellCost, DStarLite};
@@ -83,9 +83,16 @@ pub struct ExploreConfig {
     pub steps_per_plan: u32,
     /// Searches that chose a goal without its path cost shrinking by at least a cell before the
     /// goal is set aside (default 6: six 15-degree looks sweep the four sonars over every
-    /// direction). The count of each of the last goals goes on when the search comes back to it
-    /// ([`GoalProgress`](crate::goal_progress::GoalProgress)).
+    /// direction). With `remembered_goals` above 1, the count of each remembered goal goes on
+    /// when the search comes back to it.
     pub no_progress_attempts: u32,
+    /// How many of the goals chosen lately keep their count of searches without progress
+    /// ([`GoalProgress`](crate::goal_progress::GoalProgress); default 1, the current goal only; at
+    /// least 1). With 4, two goals chosen in turn without getting closer are both set aside; on
+    /// the loop over 36 seeds it changed coverage by +0.003 (SE 0.005), but on the Intel building
+    /// (8 seeds, 20000 steps) by -0.049 (SE 0.028) with 2 collisions against none
+    /// (`docs/experiments.md`, 2026-12-22).
+    pub remembered_goals: usize,
     /// Frontier cells within this distance of a set-aside goal are ignored, metres (default 0.5).
     pub set_aside_radius_m: f64,
     /// When no other frontier is left, goals set aside at least this many steps ago get another
@@ -197,6 +204,7 @@ impl Default for ExploreConfig {
             direct_walk_cells: 2.0,
             steps_per_plan: 5,
             no_progress_attempts: 6,
+            remembered_goals: 1,
             set_aside_radius_m: 0.5,
             readmit_after_steps: 150,
             max_set_aside_rounds: 3,
@@ -245,6 +253,9 @@ impl ExploreConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("{name} = {v}: must be a non-negative number of metres"));
             }
+        }
+        if self.remembered_goals == 0 {
+            return Err("explore.remembered_goals = 0: must be at least 1 (the current goal)".into());
         }
         self.pid.validate()
     }
@@ -474,6 +485,7 @@ pub struct Explorer {
 impl Explorer {
     /// An explorer that has not moved yet.
     pub fn new(config: ExploreConfig) -> Self {
+        let remembered_goals = config.remembered_goals;
         Self {
             follower: WaypointFollower::new(config.pid.clone()),
             sonar_stop: SonarStop::with_memory(config.sonar_stop_m, config.robot_radius_m, config.echo_memory_m),
@@ -486,7 +498,7 @@ impl Explorer {
             frontiers: Vec::new(),
             goal: None,
             path: Vec::new(),
-            progress: GoalProgress::new(),
+            progress: GoalProgress::new(remembered_goals),
             planner: None,
             set_aside: Vec::new(),
             readmitted: Vec::new(),

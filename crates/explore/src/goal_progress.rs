@@ -15,11 +15,12 @@
 //! was left: with either, loop seed 1 stopped at 0.917 with two frontiers unreachable, and check 1
 //! of issue 5 failed (`docs/experiments.md`, 2026-12-22).
 //!
-//! The last [`GoalProgress::REMEMBERED`] goals are kept. With only the current one, a goal that
-//! flickers in and out of reach made the search alternate between it and a farther one, every
-//! switch restarted the count, and neither was ever set aside: loop seed 1 with
-//! `inverse_sonar.occupied_log_odds` 0.6 alternated between the east alcove and a frontier 8 m
-//! away for 250 steps (`docs/experiments.md`, 2026-12-22).
+//! How many goals are kept is [`ExploreConfig::remembered_goals`](crate::ExploreConfig::remembered_goals).
+//! With only the current one (the default), a goal that flickers in and out of reach can make the
+//! search alternate between it and a farther one; every switch restarts the count, and neither is
+//! ever set aside: loop seed 1 with `inverse_sonar.occupied_log_odds` 0.6 alternated between the
+//! east alcove and a frontier 8 m away for 250 steps. Four goals end that, but on the Intel
+//! building they explored less and collided more (`docs/experiments.md`, 2026-12-22).
 
 use crate::grid_window::{STRAIGHT_COST, octile_distance};
 use slam_core::Cell;
@@ -49,20 +50,19 @@ pub struct GoalRecord {
 }
 
 /// The progress of the goals chosen lately, the current one last.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct GoalProgress {
     targets: Vec<Target>,
     /// The last of `targets` is the goal the latest search chose (not set aside since).
     last_is_current: bool,
+    /// How many goals are remembered (at least 1).
+    remembered: usize,
 }
 
 impl GoalProgress {
-    /// How many goals are remembered.
-    pub const REMEMBERED: usize = 4;
-
-    /// No goal recorded.
-    pub fn new() -> Self {
-        Self::default()
+    /// No goal recorded; `remembered` goals will be kept (at least one, the current).
+    pub fn new(remembered: usize) -> Self {
+        Self { targets: Vec::new(), last_is_current: false, remembered: remembered.max(1) }
     }
 
     /// Records that a search chose `goal` at path cost `cost` (tenths of a cell) and says how
@@ -89,7 +89,7 @@ impl GoalProgress {
         };
         self.targets.push(Target { goal, last_cost: cost, ..target });
         self.last_is_current = true;
-        if self.targets.len() > Self::REMEMBERED {
+        if self.targets.len() > self.remembered {
             self.targets.remove(0);
         }
         GoalRecord { stalls: target.stalls, switched: found.is_none() || found != last }
@@ -124,7 +124,7 @@ mod tests {
 
     #[test]
     fn a_goal_pursued_must_beat_its_best_cost_by_a_straight_move() {
-        let mut p = GoalProgress::new();
+        let mut p = GoalProgress::new(4);
         assert_eq!(p.record(A, 100), rec(0, true));
         assert_eq!(p.record(A, 90), rec(0, false));
         // 81 is not a straight move (10) below the best, 90; 85 neither; 80 is.
@@ -138,7 +138,7 @@ mod tests {
 
     #[test]
     fn goals_chosen_in_turn_without_progress_stall_at_every_choice() {
-        let mut p = GoalProgress::new();
+        let mut p = GoalProgress::new(4);
         // The robot hovers near A while the search alternates between A and the far B.
         assert_eq!(p.record(A, 20), rec(0, true));
         assert_eq!(p.record(B, 300), rec(0, true));
@@ -149,8 +149,23 @@ mod tests {
     }
 
     #[test]
+    fn with_the_current_goal_only_every_switch_starts_afresh() {
+        let mut p = GoalProgress::new(1);
+        p.record(A, 20);
+        assert_eq!(p.record(A, 20), rec(1, false));
+        for _ in 0..6 {
+            assert_eq!(p.record(B, 300), rec(0, true));
+            assert_eq!(p.record(A, 20), rec(0, true));
+        }
+        // As many as asked for: zero is one.
+        let mut p = GoalProgress::new(0);
+        p.record(A, 20);
+        assert_eq!(p.record(A, 20), rec(1, false));
+    }
+
+    #[test]
     fn a_goal_chosen_again_from_far_counts_its_approach_as_progress() {
-        let mut p = GoalProgress::new();
+        let mut p = GoalProgress::new(4);
         p.record(A, 20);
         p.record(A, 20);
         // The robot goes to B and comes back: A is farther than when last chosen (a stall, the
@@ -168,7 +183,7 @@ mod tests {
 
     #[test]
     fn after_a_set_aside_the_goal_before_it_is_chosen_again_as_a_switch() {
-        let mut p = GoalProgress::new();
+        let mut p = GoalProgress::new(4);
         p.record(B, 100);
         p.record(B, 80);
         p.record(B, 85);
@@ -181,14 +196,14 @@ mod tests {
 
     #[test]
     fn only_the_last_goals_are_remembered_and_forgotten_goals_start_afresh() {
-        let mut p = GoalProgress::new();
+        let mut p = GoalProgress::new(4);
         p.record(A, 50);
         p.record(A, 50);
-        for ix in 1..=GoalProgress::REMEMBERED as i32 - 1 {
+        for ix in 1..=3 {
             p.record(Cell::new(10 * ix, 0), 50);
         }
         assert_eq!(p.record(A, 50), rec(2, true), "still remembered");
-        for ix in 1..=GoalProgress::REMEMBERED as i32 {
+        for ix in 1..=4 {
             p.record(Cell::new(10 * ix, 0), 50);
         }
         assert_eq!(p.record(A, 50), rec(0, true), "pushed out by four others");

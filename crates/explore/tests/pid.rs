@@ -198,4 +198,7 @@ fn sweep_needs_the_omnidirectional_walk_and_a_bounded_rate() {
         ..ExploreConfig::default()
     };
     assert!(explore.validate().is_err(), "the explore config checks its PID");
+    let forgetful = ExploreConfig { remembered_goals: 0, ..ExploreConfig::default() };
+    assert!(forgetful.validate().unwrap_err().contains("explore.remembered_goals"));
+    assert!(ExploreConfig { remembered_goals: 4, ..ExploreConfig::default() }.validate().is_ok());
 }
