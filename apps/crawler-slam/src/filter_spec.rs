@@ -14,6 +14,7 @@ const SHORTCUTS: &[(&str, &str, &str)] = &[
     ("spread_deg", "beam.ray_spread_deg", "angle between the outermost rays in degrees (beam model)"),
     ("imu", "imu.enabled", "use the IMU's yaw: on | off"),
     ("imu_bias_gain", "imu.bias_gain", "gain of the IMU bias estimate (0: off)"),
+    ("imu_bias", "imu.initial_bias_rad_per_step", "IMU bias the estimate starts from, rad per step"),
     ("resampling", "resampling.scheme", "low-variance | multinomial"),
     ("neff", "resampling.neff_threshold_fraction", "resample below this fraction of N"),
     ("arc_points", "likelihood_field.arc_points", "endpoints tried across the cone (likelihood field)"),

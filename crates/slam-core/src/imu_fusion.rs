@@ -30,11 +30,15 @@ pub struct ImuFusionConfig {
     /// sensor model holds the yaw. 0 (the default) turns the estimate off; 5e-4 is the value
     /// measured in docs/experiments.md.
     pub bias_gain: f64,
+    /// The bias the estimate starts from, radians per step (default 0): a calibration, such as
+    /// the `imu_bias_rad_per_step` a run's report ends with. With `bias_gain = 0` it is taken off
+    /// every rotation as a constant.
+    pub initial_bias_rad_per_step: f64,
 }
 
 impl Default for ImuFusionConfig {
     fn default() -> Self {
-        Self { enabled: true, yaw_sigma_rad: 0.002, bias_gain: 0.0 }
+        Self { enabled: true, yaw_sigma_rad: 0.002, bias_gain: 0.0, initial_bias_rad_per_step: 0.0 }
     }
 }
 
@@ -67,13 +71,13 @@ impl ImuFusion {
         Self {
             config: config.clone(),
             last_absolute_yaw_rad: None,
-            bias_rad_per_step: 0.0,
+            bias_rad_per_step: config.initial_bias_rad_per_step,
             last_estimate_yaw_rad: None,
             pending_rotation_rad: None,
         }
     }
 
-    /// The estimated IMU bias, radians per step (0 with `bias_gain = 0`).
+    /// The estimated IMU bias, radians per step (`initial_bias_rad_per_step` with `bias_gain = 0`).
     pub fn bias_rad_per_step(&self) -> f64 {
         self.bias_rad_per_step
     }
@@ -231,6 +235,28 @@ mod tests {
             f.observe_estimate(0.0);
         }
         assert_eq!(f.bias_rad_per_step(), 0.0);
+    }
+
+    #[test]
+    fn a_calibrated_bias_is_taken_off_from_the_first_step() {
+        // Without the gain the calibration is a constant: 0.01 - 1e-4 on every step.
+        let config = ImuFusionConfig { initial_bias_rad_per_step: 1e-4, ..ImuFusionConfig::default() };
+        let mut f = ImuFusion::new(&config);
+        f.observe_estimate(0.0);
+        for k in 0..3 {
+            let (d, _) = f.rotation(&[delta(0.01)]).unwrap();
+            assert!((d - 0.0099).abs() < 1e-15, "{d}");
+            f.observe_estimate(0.5 * k as f64);
+        }
+        assert_eq!(f.bias_rad_per_step(), 1e-4);
+        // With the gain the estimate starts there: a correction of -0.001 (the estimate came back
+        // at 0.0089 instead of 0.0099) moves it to 1e-4 + 0.1 * 0.001 = 2e-4.
+        let mut f = ImuFusion::new(&ImuFusionConfig { bias_gain: 0.1, ..config });
+        f.observe_estimate(0.0);
+        let (d, _) = f.rotation(&[delta(0.01)]).unwrap();
+        assert!((d - 0.0099).abs() < 1e-15, "{d}");
+        f.observe_estimate(0.0089);
+        assert!((f.bias_rad_per_step() - 2e-4).abs() < 1e-15, "{}", f.bias_rad_per_step());
     }
 
     #[test]

@@ -199,6 +199,15 @@ impl FilterConfig {
         check(nonneg(self.imu.yaw_sigma_rad), "imu.yaw_sigma_rad", self.imu.yaw_sigma_rad, "must be non-negative")?;
         let gain = self.imu.bias_gain;
         check((0.0..=1.0).contains(&gain), "imu.bias_gain", gain, "must lie in 0..=1")?;
+        let b0 = self.imu.initial_bias_rad_per_step;
+        let bound = crate::imu_fusion::BIAS_LIMIT_SIGMAS * self.imu.yaw_sigma_rad;
+        check(b0.is_finite(), "imu.initial_bias_rad_per_step", b0, "must be finite")?;
+        check(
+            gain == 0.0 || b0.abs() <= bound,
+            "imu.initial_bias_rad_per_step",
+            b0,
+            "must not exceed imu.yaw_sigma_rad in size while the bias is estimated (its bound)",
+        )?;
         let u = &self.map_update;
         check(nonneg(u.min_travel_m), "map_update.min_travel_m", u.min_travel_m, "must be non-negative")?;
         check(nonneg(u.min_rotation_rad), "map_update.min_rotation_rad", u.min_rotation_rad, "must be non-negative")?;
@@ -637,6 +646,22 @@ mod tests {
             invalid(|c| c.inverse_sonar.confirmed_no_echo_clear_m = Some(-1.0)),
             "inverse_sonar.confirmed_no_echo_clear_m"
         );
+    }
+
+    /// A calibrated IMU bias must be a number, and within the estimate's bound (one
+    /// `imu.yaw_sigma_rad`, default 0.002, per step) while the bias is estimated.
+    #[test]
+    fn the_initial_imu_bias_is_checked() {
+        let with = |gain: f64, bias: f64| {
+            let mut c = FilterConfig::default();
+            (c.imu.bias_gain, c.imu.initial_bias_rad_per_step) = (gain, bias);
+            c.validate().map_err(|e| e.to_string())
+        };
+        assert!(with(5e-4, 0.002).is_ok() && with(5e-4, -1e-4).is_ok() && with(0.0, 0.01).is_ok());
+        for (gain, bias) in [(5e-4, 0.0021), (5e-4, -0.003), (0.0, f64::NAN), (0.0, f64::INFINITY)] {
+            let err = with(gain, bias).expect_err("accepted");
+            assert!(err.contains("imu.initial_bias_rad_per_step"), "{err}");
+        }
     }
 
     /// The likelihood field takes its endpoints at the centre of the band the inverse sonar model
