@@ -31,8 +31,8 @@ pub struct ImuFusionConfig {
     /// measured in docs/experiments.md.
     pub bias_gain: f64,
     /// The bias the estimate starts from, radians per step (default 0): a calibration, such as
-    /// the `imu_bias_rad_per_step` a run's report ends with. With `bias_gain = 0` it is taken off
-    /// every rotation as a constant.
+    /// the mean of the `imu_bias_rad_per_step` that several runs' reports end with (one run's
+    /// scatters too much). With `bias_gain = 0` it is taken off every rotation as a constant.
     pub initial_bias_rad_per_step: f64,
 }
 
