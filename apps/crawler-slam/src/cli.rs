@@ -213,13 +213,7 @@ pub struct BatchRunArgs {
 
 /// Arguments of `crawler-slam sim`.
 #[derive(Debug, Args)]
-#[command(after_help = concat!(
-    "FILTER SPECS\n  MODEL:PARTICLES[,key=value...], MODEL = likelihood-field | beam.\n",
-    "  Keys are dotted config names (beam.sigma_hit_m=0.1) or short names:\n",
-    "  rays, spread_deg, imu=on|off, resampling, neff, arc_points, radius, resolution, free_fraction,\n",
-    "  map_travel_m, map_turn_rad.\n",
-    "  Example: --filter likelihood-field:100 --filter beam:100,rays=3,spread_deg=5"
-))]
+#[command(after_help = crate::filter_spec::filter_spec_help())]
 pub struct SimArgs {
     /// Run without a window. Without it the desktop viewer opens when a display is available
     /// (DISPLAY or WAYLAND_DISPLAY set); otherwise the run is headless with a one-line note.

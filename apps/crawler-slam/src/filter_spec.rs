@@ -14,7 +14,6 @@ const SHORTCUTS: &[(&str, &str, &str)] = &[
     ("spread_deg", "beam.ray_spread_deg", "angle between the outermost rays in degrees (beam model)"),
     ("imu", "imu.enabled", "use the IMU's yaw: on | off"),
     ("imu_bias_gain", "imu.bias_gain", "gain of the IMU bias estimate (0: off)"),
-    ("imu_bias", "imu.initial_bias_rad_per_step", "IMU bias the estimate starts from, rad per step"),
     ("resampling", "resampling.scheme", "low-variance | multinomial"),
     ("neff", "resampling.neff_threshold_fraction", "resample below this fraction of N"),
     ("arc_points", "likelihood_field.arc_points", "endpoints tried across the cone (likelihood field)"),
@@ -37,6 +36,16 @@ pub struct FilterSpec {
 /// Help text listing the short keys, for `--help`.
 pub fn shortcut_help() -> String {
     SHORTCUTS.iter().map(|(k, full, what)| format!("  {k:<14} = {full:<38} {what}\n")).collect()
+}
+
+/// The `FILTER SPECS` section of `sim --help`: the syntax, every short key, an example.
+pub fn filter_spec_help() -> String {
+    format!(
+        "FILTER SPECS\n  MODEL:PARTICLES[,key=value...], MODEL = likelihood-field | beam.\n  Keys are dotted config \
+         names (beam.sigma_hit_m=0.1) or short names:\n{}  Example: --filter likelihood-field:100 --filter \
+         beam:100,rays=3,spread_deg=5",
+        shortcut_help()
+    )
 }
 
 /// Parses a spec on top of `base` (the run's config file, or the defaults).
@@ -118,6 +127,25 @@ fn set_dotted(table: &mut toml::Table, path: &str, value: toml::Value) -> Result
 #[cfg(test)]
 mod tests {
     use super::*;
+    use slam_core::{CrawlerGeometry, ParticleFilter, Pose2};
+
+    #[test]
+    fn the_help_lists_every_short_key() {
+        let help = filter_spec_help();
+        for (key, full, _) in SHORTCUTS {
+            assert!(help.contains(&format!("  {key} ")) && help.contains(full), "{key} missing from:\n{help}");
+        }
+    }
+
+    /// A dotted key reaches the filter: the calibrated IMU bias is the estimate before any step.
+    #[test]
+    fn a_calibrated_imu_bias_reaches_the_filter() {
+        let spec = "likelihood-field:10,imu_bias_gain=0.0005,imu.initial_bias_rad_per_step=1e-4";
+        let s = parse_filter_spec(spec, &FilterConfig::default()).unwrap();
+        assert_eq!(s.config.imu.initial_bias_rad_per_step, 1e-4);
+        let filter = ParticleFilter::new(s.config, CrawlerGeometry::default(), Pose2::default(), 1).unwrap();
+        assert_eq!(filter.imu_bias_rad_per_step(), 1e-4);
+    }
 
     #[test]
     fn model_particles_and_shortcuts() {

@@ -56,7 +56,8 @@ pub struct FilterReport {
     pub free_space_mapped: Option<f64>,
     /// Mean effective sample size over the steps.
     pub mean_n_eff: f64,
-    /// The IMU bias the filter estimated by the end, radians per step (`filter.imu.bias_gain`).
+    /// The IMU bias the filter estimated by the end, radians per step (`filter.imu.bias_gain`);
+    /// `filter.imu.initial_bias_rad_per_step` when nothing is estimated (gain 0 or the IMU off).
     pub imu_bias_rad_per_step: f64,
     /// Mean wall-clock milliseconds per filter step.
     pub ms_per_step: f64,

@@ -8,7 +8,8 @@
 //! yaw it predicted from the corrected IMU rotation, and moves the bias estimate by `bias_gain`
 //! times that correction, against its sign.
 //! This is the integral term of a PI loop whose proportional term is the filter itself: the bias
-//! estimate settles where the sensor model no longer has to correct the IMU on average.
+//! estimate settles where the sensor model no longer has to correct the IMU on average. It starts
+//! from `initial_bias_rad_per_step`, a calibration (0 by default).
 
 use crate::angle::{angle_diff_rad, wrap_angle_rad};
 use crate::sensors::ImuReading;
@@ -31,8 +32,8 @@ pub struct ImuFusionConfig {
     /// measured in docs/experiments.md.
     pub bias_gain: f64,
     /// The bias the estimate starts from, radians per step (default 0): a calibration, such as
-    /// the mean of the `imu_bias_rad_per_step` that several runs' reports end with (one run's
-    /// scatters too much). With `bias_gain = 0` it is taken off every rotation as a constant.
+    /// one made from earlier runs' final estimates (`imu_bias_rad_per_step` in the report; one
+    /// run's scatters). With `bias_gain = 0` it is taken off every rotation as a constant.
     pub initial_bias_rad_per_step: f64,
 }
 
@@ -77,7 +78,8 @@ impl ImuFusion {
         }
     }
 
-    /// The estimated IMU bias, radians per step (`initial_bias_rad_per_step` with `bias_gain = 0`).
+    /// The estimated IMU bias, radians per step (`initial_bias_rad_per_step` while nothing is
+    /// estimated: `bias_gain = 0` or the IMU fusion disabled).
     pub fn bias_rad_per_step(&self) -> f64 {
         self.bias_rad_per_step
     }

@@ -206,7 +206,7 @@ impl FilterConfig {
             gain == 0.0 || b0.abs() <= bound,
             "imu.initial_bias_rad_per_step",
             b0,
-            "must not exceed imu.yaw_sigma_rad in size while the bias is estimated (its bound)",
+            "must not exceed the estimate's bound (imu_fusion::BIAS_LIMIT_SIGMAS x imu.yaw_sigma_rad) while the bias is estimated",
         )?;
         let u = &self.map_update;
         check(nonneg(u.min_travel_m), "map_update.min_travel_m", u.min_travel_m, "must be non-negative")?;
