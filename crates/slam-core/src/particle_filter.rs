@@ -648,7 +648,7 @@ mod tests {
         );
     }
 
-    /// A calibrated IMU bias must be a number, and within the estimate's bound (one
+    /// A calibrated IMU bias must be finite, and within the estimate's bound (one
     /// `imu.yaw_sigma_rad`, default 0.002, per step) while the bias is estimated.
     #[test]
     fn the_initial_imu_bias_is_checked() {
