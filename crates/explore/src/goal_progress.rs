@@ -16,8 +16,9 @@
 //! unreachable, and check 1 of issue 5 failed (`docs/experiments.md`, 2026-12-22).
 //!
 //! How many goals are kept is
-//! [`ExploreConfig::remembered_goals`](crate::ExploreConfig::remembered_goals). With only the current one (the default), a goal that flickers in and out of reach can make the
-//! search alternate between it and a farther one; every switch restarts the count, and neither is
+//! [`ExploreConfig::remembered_goals`](crate::ExploreConfig::remembered_goals). With only the
+//! current one (the default), a goal that flickers in and out of reach can make the search
+//! alternate between it and a farther one; every switch restarts the count, and neither is
 //! ever set aside: loop seed 1 with `inverse_sonar.occupied_log_odds` 0.6 alternated between the
 //! east alcove and a frontier 8 m away for 250 steps. Four goals end that, but on the Intel
 //! building they explored less and collided more (`docs/experiments.md`, 2026-12-22).

@@ -43,6 +43,14 @@ impl Default for ImuFusionConfig {
     }
 }
 
+impl ImuFusionConfig {
+    /// The largest bias the estimate may reach, radians per step: [`BIAS_LIMIT_SIGMAS`] times
+    /// `yaw_sigma_rad` (a sigma below 0 or NaN counts as 0).
+    pub fn bias_bound_rad_per_step(&self) -> f64 {
+        BIAS_LIMIT_SIGMAS * self.yaw_sigma_rad.max(0.0)
+    }
+}
+
 /// The largest yaw correction of one step that the bias estimate takes in, as a multiple of
 /// `yaw_sigma_rad`: a relocalization's jump says nothing about the bias rate, and would swamp it.
 pub const BIAS_CORRECTION_LIMIT_SIGMAS: f64 = 5.0;
@@ -130,7 +138,7 @@ impl ImuFusion {
             let sigma = self.config.yaw_sigma_rad.max(0.0);
             let limit = BIAS_CORRECTION_LIMIT_SIGMAS * sigma;
             let correction = angle_diff_rad(yaw_rad, before + rotation).clamp(-limit, limit);
-            let bound = BIAS_LIMIT_SIGMAS * sigma;
+            let bound = self.config.bias_bound_rad_per_step();
             self.bias_rad_per_step = (self.bias_rad_per_step - gain * correction).clamp(-bound, bound);
         }
         if yaw_rad.is_finite() {

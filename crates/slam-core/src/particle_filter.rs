@@ -200,7 +200,7 @@ impl FilterConfig {
         let gain = self.imu.bias_gain;
         check((0.0..=1.0).contains(&gain), "imu.bias_gain", gain, "must lie in 0..=1")?;
         let b0 = self.imu.initial_bias_rad_per_step;
-        let bound = crate::imu_fusion::BIAS_LIMIT_SIGMAS * self.imu.yaw_sigma_rad;
+        let bound = self.imu.bias_bound_rad_per_step();
         check(b0.is_finite(), "imu.initial_bias_rad_per_step", b0, "must be finite")?;
         check(
             gain == 0.0 || b0.abs() <= bound,
