@@ -103,13 +103,17 @@ fn parse_value(path: &str, raw: &str) -> Result<toml::Value> {
     })
 }
 
+/// The filter parameters that are options, absent from the serialized defaults when unset.
+const OPTIONAL_PARAMETERS: [&str; 3] =
+    ["beam.ray_spread_deg", "inverse_sonar.confirmed_no_echo_clear_m", "inverse_sonar.shadow_log_odds"];
+
 fn set_dotted(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<()> {
     let mut segments = path.split('.').peekable();
     let mut current = table;
     while let Some(seg) = segments.next() {
         if segments.peek().is_none() {
             // Optional fields (serialized as absent) may be set; others must exist.
-            let known = current.contains_key(seg) || path == "beam.ray_spread_deg";
+            let known = current.contains_key(seg) || OPTIONAL_PARAMETERS.contains(&path);
             if !known {
                 bail!("no such parameter `{path}`");
             }
@@ -160,6 +164,18 @@ mod tests {
         assert_eq!(s.name, "likelihood-field:500,imu=off");
         let s = parse_filter_spec("lf:100,map_travel_m=0.1,map_turn_rad=0.25", &base).unwrap();
         assert_eq!((s.config.map_update.min_travel_m, s.config.map_update.min_rotation_rad), (0.1, 0.25));
+    }
+
+    /// Options unset by default may be set, and are validated like the others.
+    #[test]
+    fn optional_parameters_may_be_set() {
+        let base = FilterConfig::default();
+        let s = parse_filter_spec("lf:10,inverse_sonar.shadow_log_odds=2.0", &base).unwrap();
+        assert_eq!(s.config.inverse_sonar.shadow_log_odds, Some(2.0));
+        let s = parse_filter_spec("lf:10,inverse_sonar.confirmed_no_echo_clear_m=1.5", &base).unwrap();
+        assert_eq!(s.config.inverse_sonar.confirmed_no_echo_clear_m, Some(1.5));
+        let e = parse_filter_spec("lf:10,inverse_sonar.shadow_log_odds=9", &base).unwrap_err();
+        assert!(format!("{e:#}").contains("inverse_sonar.shadow_log_odds"), "{e:#}");
     }
 
     #[test]

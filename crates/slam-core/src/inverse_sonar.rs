@@ -91,6 +91,16 @@ pub struct InverseSonarConfig {
     /// map F1 over four laps of the loop (0.593 against 0.509), but in exploration it maps less
     /// (-0.036 over 36 seeds, more collisions), so it is off by default (`docs/experiments.md`).
     pub known_occupied_free_factor: f64,
+    /// Log-odds above which a cell in the free part of the cone shields the cells behind it from
+    /// the free evidence (default: unset, nothing shields): a wall the map is sure of stops the
+    /// clearing of a reading, as it stops a ray, so a random echo longer than the room or a
+    /// dropout's no-echo clearing does not open free space behind it. The shielding cell itself
+    /// takes the reading's evidence as before, so a wrong wall (an arc drawn across a door) still
+    /// wears down and then lets the cones through. Behind means farther than the shielding cell
+    /// by more than half a cell on a bearing it covers (bearings in 64 bins across the cone);
+    /// arcs are never shielded. Cones wider than a half plane are not shielded. Must be positive
+    /// and below the grid's `max_log_odds` (validated).
+    pub shadow_log_odds: Option<f64>,
     /// Log-odds above which a cell counts as known occupied for `known_occupied_free_factor`
     /// (default 2.0, p = 0.88); below the grid's `max_log_odds` (validated).
     pub known_occupied_log_odds: f64,
@@ -118,6 +128,7 @@ impl Default for InverseSonarConfig {
             known_free_log_odds: -1.6,
             known_occupied_free_factor: 1.0,
             known_occupied_log_odds: 2.0,
+            shadow_log_odds: None,
         }
     }
 }
@@ -138,6 +149,8 @@ pub struct InverseSonarModel {
     free_cone_fraction: f64,
     no_echo_clear_m: f64,
     confirmed_no_echo_clear_m: f64,
+    /// Cells above this (fixed-point steps) shield the free part of the cone behind them.
+    shadow_above_steps: Option<i16>,
 }
 
 impl InverseSonarModel {
@@ -170,6 +183,7 @@ impl InverseSonarModel {
             free_cone_fraction: config.free_cone_fraction.clamp(0.0, 1.0),
             no_echo_clear_m: config.no_echo_clear_m,
             confirmed_no_echo_clear_m: config.confirmed_no_echo_clear_m.unwrap_or(config.no_echo_clear_m),
+            shadow_above_steps: config.shadow_log_odds.map(|v| log_odds_to_steps(v as f32)),
         }
     }
 
@@ -257,6 +271,7 @@ impl InverseSonarModel {
         let arc_start_m = echo_m.map_or(f64::INFINITY, |z| z - self.arc_before_m);
         let test = ConeCellTest {
             run_origin_m,
+            across_sign: if frame.transposed { -1.0 } else { 1.0 },
             sin,
             cos,
             tan_half,
@@ -275,10 +290,22 @@ impl InverseSonarModel {
             let free_half = (self.free_cone_fraction < 1.0).then(|| (half * self.free_cone_fraction).sin_cos());
             ConeRows::new(&test, (sin_half, cos_half), free_half, (run_min, run_max))
         });
+        // Walls the map is sure of, in the free part, shield the cells behind them: read before
+        // anything of this reading is written.
+        let shadow = match (self.shadow_above_steps, rows.as_ref()) {
+            (Some(above), Some(rows)) => ShadowProfile::scan(
+                grid,
+                &test,
+                rows,
+                ShadowScan { frame, lines: (line_min, line_max), line_origin_m, above_steps: above },
+            ),
+            _ => None,
+        };
+        let shields = |i: i32, d: f64| shadow.as_ref().is_some_and(|p| p.shields_cell(&test, i, d));
         for line_tile in (line_min >> TILE_SHIFT)..=(line_max >> TILE_SHIFT) {
             let line0 = line_tile << TILE_SHIFT;
             // The non-empty runs of the lines of this band of tiles, with their line in the band.
-            let mut band = [(0usize, CellRun::EMPTY); 3 * TILE_SIDE as usize];
+            let mut band = [(0usize, CellRun::EMPTY, 0.0f64); 3 * TILE_SIDE as usize];
             let mut band_len = 0;
             for line in line_min.max(line0)..=line_max.min(line0 + TILE_SIDE - 1) {
                 let (cx, cy) = geometry.center_of(frame.cell(0, line));
@@ -286,14 +313,14 @@ impl InverseSonarModel {
                 match rows.as_ref().and_then(|r| r.runs(d)) {
                     Some(runs) => {
                         for run in runs.into_iter().filter(|r| r.first <= r.last) {
-                            band[band_len] = ((line - line0) as usize, run);
+                            band[band_len] = ((line - line0) as usize, run, d);
                             band_len += 1;
                         }
                     }
                     None => {
                         for i in run_min..=run_max {
                             let (delta, switch) = test.delta(i, d);
-                            if delta != 0 {
+                            if delta != 0 && !(shadow.is_some() && test.in_free_part(i, d) && shields(i, d)) {
                                 let cell = frame.cell(i, line);
                                 let delta = switch.delta_for(log_odds_to_steps(grid.log_odds(cell)), delta);
                                 grid.add_log_odds(cell, steps_to_log_odds(delta), pool);
@@ -303,28 +330,34 @@ impl InverseSonarModel {
                 }
             }
             let band = &band[..band_len];
-            let Some(runs_lo) = band.iter().map(|(_, r)| r.first).min() else {
+            let Some(runs_lo) = band.iter().map(|(_, r, _)| r.first).min() else {
                 continue;
             };
-            let runs_hi = band.iter().map(|(_, r)| r.last).max().unwrap_or(runs_lo);
+            let runs_hi = band.iter().map(|(_, r, _)| r.last).max().unwrap_or(runs_lo);
             for run_tile in (runs_lo >> TILE_SHIFT)..=(runs_hi >> TILE_SHIFT) {
                 let (first0, last0) = (run_tile << TILE_SHIFT, (run_tile << TILE_SHIFT) + TILE_SIDE - 1);
                 // Only tiles a run reaches are written (and so copied when shared).
-                if !band.iter().any(|(_, r)| r.first <= last0 && r.last >= first0) {
+                if !band.iter().any(|(_, r, _)| r.first <= last0 && r.last >= first0) {
                     continue;
                 }
                 let (tile_x, tile_y) = frame.swap(run_tile, line_tile);
                 let Some(mut tile) = grid.tile_writer(tile_x, tile_y, pool) else {
                     continue;
                 };
-                for &(line, run) in band {
+                for &(line, run, d) in band {
                     if run.first <= last0 && run.last >= first0 {
                         let (first, last) = (run.first.max(first0) - first0, run.last.min(last0) - first0);
                         let (first, last) = (first as usize, last as usize);
                         let line = frame.tile_line(line);
-                        // Runs whose switch changes nothing (the free runs by default) skip the
-                        // per-cell choice.
-                        if run.switch.delta_steps == run.delta {
+                        let keep = match &shadow {
+                            Some(profile) if run.free => profile.keep_mask(&test, first0, (first, last), d),
+                            _ => u16::MAX,
+                        };
+                        if keep != u16::MAX {
+                            tile.add_run_masked(line, first, last, run.delta, run.switch, keep);
+                        } else if run.switch.delta_steps == run.delta {
+                            // Runs whose switch changes nothing (the free runs by default) skip
+                            // the per-cell choice.
                             tile.add_run(line, first, last, run.delta);
                         } else {
                             tile.add_run_switched(line, first, last, run.delta, run.switch);
@@ -377,6 +410,9 @@ impl LineFrame {
 struct ConeCellTest {
     /// The apex's coordinate along the runs.
     run_origin_m: f64,
+    /// -1 in a transposed frame, where the across offset changes sign, else 1: the signed across
+    /// offsets of [`signed_offsets`](Self::signed_offsets) are the world frame's in both.
+    across_sign: f64,
     /// The sine and cosine of the cone's axis against the run direction.
     sin: f64,
     cos: f64,
@@ -407,6 +443,28 @@ impl ConeCellTest {
         let along = self.cos * dx + self.sin * dy;
         let across = (-self.sin * dx + self.cos * dy).abs();
         (along, across, dx * dx + dy * dy)
+    }
+
+    /// Like [`offsets`](Self::offsets), with the across offset signed (positive left of the axis
+    /// in the world frame, in both line frames: the same number to the bit).
+    #[inline]
+    fn signed_offsets(&self, ix: i32, dy: f64) -> (f64, f64, f64) {
+        let dx = (ix as f64 + 0.5) * self.resolution_m - self.run_origin_m;
+        let along = self.cos * dx + self.sin * dy;
+        let across = self.across_sign * (-self.sin * dx + self.cos * dy);
+        (along, across, dx * dx + dy * dy)
+    }
+
+    /// Whether the centre lies in the free part of the cone: inside it, short of the arc and in
+    /// the free wedge (where [`delta`](Self::delta) gives the free increment).
+    #[inline]
+    fn in_free_part(&self, ix: i32, dy: f64) -> bool {
+        let (along, across, r_sq) = self.offsets(ix, dy);
+        along > 0.0
+            && across <= along * self.tan_half
+            && r_sq <= self.reach_sq
+            && r_sq < self.arc_start_sq
+            && across <= along * self.tan_free
     }
 
     /// Whether the centre lies in the cone's wedge (ignoring its radius).
@@ -460,19 +518,150 @@ struct CellRun {
     delta: i16,
     /// The increment of the cells the map is sure of.
     switch: DeltaSwitch,
+    /// A run of the free part (which walls may shield), not of the arc.
+    free: bool,
 }
 
 impl CellRun {
-    const EMPTY: Self = Self { first: 0, last: -1, delta: 0, switch: DeltaSwitch::NONE };
+    const EMPTY: Self = Self { first: 0, last: -1, delta: 0, switch: DeltaSwitch::NONE, free: false };
 
     /// An arc run: occupied evidence, less of it for cells known free.
     fn arc(test: &ConeCellTest, first: i32, last: i32) -> Self {
-        Self { first, last, delta: test.occupied, switch: test.arc_switch }
+        Self { first, last, delta: test.occupied, switch: test.arc_switch, free: false }
     }
 
     /// A free run: free evidence, less of it for cells known occupied.
     fn free(test: &ConeCellTest, first: i32, last: i32) -> Self {
-        Self { first, last, delta: test.free, switch: test.free_switch }
+        Self { first, last, delta: test.free, switch: test.free_switch, free: true }
+    }
+}
+
+/// Where [`ShadowProfile::scan`] looks: the lines of the cone's bounding box in a [`LineFrame`],
+/// the apex's coordinate across the lines, and the threshold of a shielding cell.
+#[derive(Debug, Clone, Copy)]
+struct ShadowScan {
+    frame: LineFrame,
+    lines: (i32, i32),
+    line_origin_m: f64,
+    above_steps: i16,
+}
+
+/// The nearest shielding cell of a cone per bearing (`shadow_log_odds`): the free part's cells
+/// the map holds above the threshold, each covering the bearings of its width (a disc of half a
+/// cell's diagonal). A cell farther than the nearest shielding cell of its bearing by more than
+/// half a cell gains no free evidence. Bearings are binned by the tangent of their angle to the
+/// axis, which a division gives without a trigonometric call, over `[-tan(half), tan(half)]`.
+struct ShadowProfile {
+    /// Per bin, the squared distance beyond which cells are shielded (infinite where nothing
+    /// shields).
+    beyond_sq: [f64; Self::BINS],
+    /// The smallest of `beyond_sq`: nearer cells are never shielded.
+    nearest_sq: f64,
+    tan_half: f64,
+    /// Bins per unit of tangent.
+    bins_per_tan: f64,
+    resolution_m: f64,
+}
+
+impl ShadowProfile {
+    /// Bins across the cone: a 30-degree sonar's are 0.47 degrees wide, 3.3 cm at 4 m.
+    const BINS: usize = 64;
+
+    fn new(tan_half: f64, resolution_m: f64) -> Self {
+        Self {
+            beyond_sq: [f64::INFINITY; Self::BINS],
+            nearest_sq: f64::INFINITY,
+            tan_half,
+            bins_per_tan: Self::BINS as f64 / (2.0 * tan_half),
+            resolution_m,
+        }
+    }
+
+    /// The bin of the bearing whose tangent is `u`, clamped to the cone (a cast: no libm floor).
+    #[inline]
+    fn bin(&self, u: f64) -> usize {
+        let b = (u + self.tan_half) * self.bins_per_tan;
+        if b > 0.0 { (b as usize).min(Self::BINS - 1) } else { 0 }
+    }
+
+    /// Adds a shielding cell whose centre lies `along` and `across` (signed) from the apex,
+    /// `r_sq` squared.
+    fn add(&mut self, along: f64, across: f64, r_sq: f64) {
+        let r = r_sq.sqrt();
+        let u = across / along;
+        // Half the cell's diagonal seen from the apex, as a tangent: d(tan) = (1 + u^2) d(angle).
+        let w = (1.0 + u * u) * std::f64::consts::FRAC_1_SQRT_2 * self.resolution_m / r;
+        let beyond = r + 0.5 * self.resolution_m;
+        let beyond_sq = beyond * beyond;
+        for b in self.bin(u - w)..=self.bin(u + w) {
+            self.beyond_sq[b] = self.beyond_sq[b].min(beyond_sq);
+        }
+        self.nearest_sq = self.nearest_sq.min(beyond_sq);
+    }
+
+    /// Whether a cell centre `along` and `across` (signed) from the apex, `r_sq` squared, lies in
+    /// a shadow.
+    #[inline]
+    fn shields(&self, along: f64, across: f64, r_sq: f64) -> bool {
+        r_sq > self.nearest_sq && r_sq > self.beyond_sq[self.bin(across / along)]
+    }
+
+    /// Whether cell `i` of the line `d` from the apex (in the test's frame) lies in a shadow.
+    #[inline]
+    fn shields_cell(&self, test: &ConeCellTest, i: i32, d: f64) -> bool {
+        let (along, across, r_sq) = test.signed_offsets(i, d);
+        self.shields(along, across, r_sq)
+    }
+
+    /// The cells `first..=last` (in the tile whose first cell along the line is `first0`) of the
+    /// line `d` from the apex that no wall shields, as bits `1 << k`; all bits when none is.
+    fn keep_mask(&self, test: &ConeCellTest, first0: i32, (first, last): (usize, usize), d: f64) -> u16 {
+        let r_sq = |k: usize| test.offsets(first0 + k as i32, d).2;
+        // Along a line the distance to the apex is largest at an end of the run.
+        if r_sq(first).max(r_sq(last)) <= self.nearest_sq {
+            return u16::MAX;
+        }
+        let mut keep = u16::MAX;
+        for k in first..=last {
+            if self.shields_cell(test, first0 + k as i32, d) {
+                keep &= !(1 << k);
+            }
+        }
+        keep
+    }
+
+    /// The profile of the cells of the free part the map holds above `scan.above_steps`, read from
+    /// `grid` line by line over the runs `rows` cuts (per cell where it cannot); `None` when no
+    /// cell shields.
+    fn scan(grid: &OccupancyGrid, test: &ConeCellTest, rows: &ConeRows, scan: ShadowScan) -> Option<Self> {
+        let geometry = *grid.geometry();
+        let frame = scan.frame;
+        let mut profile = Self::new(test.tan_half, test.resolution_m);
+        for line in scan.lines.0..=scan.lines.1 {
+            let (cx, cy) = geometry.center_of(frame.cell(0, line));
+            let d = frame.swap(cx, cy).1 - scan.line_origin_m;
+            let (first, last, per_cell) = match rows.runs(d) {
+                Some(runs) => (runs[1].first, runs[1].last, false),
+                None => (rows.ix_range.0, rows.ix_range.1, true),
+            };
+            let mut i = first;
+            while i <= last {
+                let tile_i = i >> TILE_SHIFT;
+                let end = last.min((tile_i << TILE_SHIFT) + TILE_SIDE - 1);
+                let (tile_x, tile_y) = frame.swap(tile_i, line >> TILE_SHIFT);
+                let cells = grid.tile_steps(tile_x, tile_y);
+                for j in i..=end {
+                    let (ix, iy) = frame.swap(j, line);
+                    let local = ((iy & (TILE_SIDE - 1)) * TILE_SIDE + (ix & (TILE_SIDE - 1))) as usize;
+                    if cells[local] > scan.above_steps && (!per_cell || test.in_free_part(j, d)) {
+                        let (along, across, r_sq) = test.signed_offsets(j, d);
+                        profile.add(along, across, r_sq);
+                    }
+                }
+                i = end + 1;
+            }
+        }
+        profile.nearest_sq.is_finite().then_some(profile)
     }
 }
 
@@ -643,6 +832,7 @@ mod tests {
             known_free_log_odds: -0.8,
             known_occupied_free_factor: 0.5,
             known_occupied_log_odds: 1.5,
+            shadow_log_odds: None,
         }
     }
 
@@ -845,28 +1035,55 @@ mod tests {
         let known_free = steps_to_log_odds(log_odds_to_steps(config.known_free_log_odds as f32));
         let known_occupied = steps_to_log_odds(log_odds_to_steps(config.known_occupied_log_odds as f32));
         let scaled = |log_odds: f64, factor: f64| log_odds_to_steps((log_odds * factor) as f32);
-        for iy in min.iy..=max.iy {
-            for ix in min.ix..=max.ix {
-                let cell = Cell::new(ix, iy);
-                let (cx, cy) = geometry.center_of(cell);
-                let (dx, dy) = (cx - pose.x_m, cy - pose.y_m);
-                let along = c * dx + s * dy;
-                let across = (-s * dx + c * dy).abs();
-                let r_sq = dx * dx + dy * dy;
-                if along <= 0.0 || across > along * tan_half || r_sq > reach_m * reach_m {
-                    continue;
+        let arc_start_m = echo_m.map(|z| z - model.arc_before_m);
+        let on_arc = |r_sq: f64| arc_start_m.is_some_and(|start| start <= 0.0 || r_sq >= start * start);
+        let cells = || (min.iy..=max.iy).flat_map(move |iy| (min.ix..=max.ix).map(move |ix| Cell::new(ix, iy)));
+        // The cell's offsets along and across (signed, left positive) the axis and squared
+        // distance, when its centre lies in the cone.
+        let in_cone = |cell: Cell| {
+            let (cx, cy) = geometry.center_of(cell);
+            let (dx, dy) = (cx - pose.x_m, cy - pose.y_m);
+            let along = c * dx + s * dy;
+            let across = -s * dx + c * dy;
+            let r_sq = dx * dx + dy * dy;
+            (along > 0.0 && across.abs() <= along * tan_half && r_sq <= reach_m * reach_m)
+                .then_some((along, across, r_sq))
+        };
+        // Every cell of the free part held above the threshold before this reading shields.
+        let mut shadow = None;
+        if let Some(above) = config.shadow_log_odds.filter(|_| half < ConeRows::MAX_HALF_OPENING_RAD) {
+            let above = steps_to_log_odds(log_odds_to_steps(above as f32));
+            let mut profile = ShadowProfile::new(tan_half, geometry.resolution_m());
+            for cell in cells() {
+                if let Some((along, across, r_sq)) = in_cone(cell)
+                    && !on_arc(r_sq)
+                    && across.abs() <= along * tan_free
+                    && grid.log_odds(cell) > above
+                {
+                    profile.add(along, across, r_sq);
                 }
+            }
+            shadow = Some(profile);
+        }
+        for cell in cells() {
+            {
+                let Some((along, across, r_sq)) = in_cone(cell) else {
+                    continue;
+                };
                 // On the arc: z - before <= r (r <= z - before + depth = reach holds already).
                 let value = grid.log_odds(cell);
-                let delta = match echo_m.map(|z| z - model.arc_before_m) {
-                    Some(start) if start <= 0.0 || r_sq >= start * start => {
+                let delta = match arc_start_m {
+                    _ if on_arc(r_sq) => {
                         if value < known_free {
                             scaled(config.occupied_log_odds, config.known_free_arc_factor)
                         } else {
                             model.occupied
                         }
                     }
-                    _ if across <= along * tan_free => {
+                    _ if across.abs() <= along * tan_free => {
+                        if shadow.as_ref().is_some_and(|p| p.shields(along, across, r_sq)) {
+                            continue;
+                        }
                         if value > known_occupied {
                             scaled(config.free_log_odds, config.known_occupied_free_factor)
                         } else {
@@ -928,7 +1145,7 @@ mod tests {
             before_share in 0.0f64..=1.0,
             clear in 0.0f64..3.0, confirmed_clear in proptest::option::of(0.0f64..4.5), passes in 1usize..=6, known_free in 0.0f64..=1.0,
             known_free_below in -2.5f64..0.5, known_occupied in 0.0f64..=1.0,
-            known_occupied_above in -0.5f64..4.0,
+            known_occupied_above in -0.5f64..4.0, shadow in proptest::option::of(0.1f64..3.4),
             resolution in proptest::sample::select(vec![0.025, 0.05, 0.1]),
         ) {
             let config = InverseSonarConfig {
@@ -941,6 +1158,7 @@ mod tests {
                 known_free_log_odds: known_free_below,
                 known_occupied_free_factor: known_occupied,
                 known_occupied_log_odds: known_occupied_above,
+                shadow_log_odds: shadow,
                 ..InverseSonarConfig::default()
             };
             let mount = SonarMount { opening_rad: opening_deg.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
@@ -983,6 +1201,104 @@ mod tests {
             let reading = if no_echo { SonarReading::NoEcho } else { SonarReading::Echo { range_m: range } };
             let pose = Pose2::new(kx as f64 * 0.5 * resolution, ky as f64 * 0.5 * resolution, yaw);
             integrate_equals_the_reference(&config, &pose, &mount, &[reading], resolution, 1)?;
+        }
+    }
+
+    /// A model shielding behind cells above 2.0, with the setup's other settings.
+    fn shadow_setup(free_cone_fraction: f64) -> InverseSonarModel {
+        InverseSonarModel::new(&InverseSonarConfig { shadow_log_odds: Some(2.0), free_cone_fraction, ..setup_config() })
+    }
+
+    /// Sensor at (0, 0.05) facing +x, echo at 0.75 m: the arc is 0.70 <= r <= 0.80, so on the axis
+    /// row cells 0..=6 are free and cell 7 is on the arc. A wall the map holds at 3.0 in cell 3
+    /// (r = 0.35) shields the cells beyond 0.40: cells 4..=6 keep their 0. The wall takes the free
+    /// evidence a known occupied cell gets (-0.5 x 0.5), the arc its +1.
+    #[test]
+    fn a_sure_wall_shields_the_free_cells_behind_it() {
+        let (mut g, _, mount, pool) = setup();
+        let model = shadow_setup(0.5);
+        g.reserve_cells(Cell::new(0, 0), Cell::new(3, 0));
+        assert!(g.add_log_odds(Cell::new(3, 0), 3.0, &pool));
+        let pose = Pose2::new(0.0, 0.05, 0.0);
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.75 }, &pool);
+        for ix in 0..=2 {
+            assert_eq!(g.log_odds(Cell::new(ix, 0)), -0.5, "cell {ix}");
+        }
+        assert_eq!(g.log_odds(Cell::new(3, 0)), 2.75);
+        for ix in 4..=6 {
+            assert_eq!(g.log_odds(Cell::new(ix, 0)), 0.0, "cell {ix}");
+        }
+        assert_eq!(g.log_odds(Cell::new(7, 0)), 1.0);
+    }
+
+    /// The shadow covers the bearings of the wall's width only. With the whole cone free and an
+    /// echo at 1.55 m, the wall in cell 3 (centre 0.35 m ahead on the axis) covers the tangents
+    /// within 0.1 x 0.707 / 0.35 = 0.202 of the axis. Cell (7, 2), centre (0.75, 0.25), lies at
+    /// 0.20 / 0.75 = 0.267 (inside the 15-degree cone, tan = 0.268): it is cleared. Cells (10, 0)
+    /// and (10, 1), at tangents 0 and 0.095 and 1.05 m, are shielded.
+    #[test]
+    fn the_shadow_covers_only_the_walls_bearings() {
+        let (mut g, _, mount, pool) = setup();
+        let model = shadow_setup(1.0);
+        g.reserve_cells(Cell::new(0, 0), Cell::new(3, 0));
+        assert!(g.add_log_odds(Cell::new(3, 0), 3.0, &pool));
+        let pose = Pose2::new(0.0, 0.05, 0.0);
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 1.55 }, &pool);
+        assert_eq!(g.log_odds(Cell::new(7, 2)), -0.5);
+        assert_eq!(g.log_odds(Cell::new(10, 0)), 0.0);
+        assert_eq!(g.log_odds(Cell::new(10, 1)), 0.0);
+        // Nearer than the wall on its bearings: cleared.
+        assert_eq!(g.log_odds(Cell::new(2, 0)), -0.5);
+    }
+
+    /// A wall at or below the threshold shields nothing: with it at 2.0 (not above 2.0) the cells
+    /// behind it are cleared as without the option.
+    #[test]
+    fn a_wall_at_the_threshold_shields_nothing() {
+        let (mut g, _, mount, pool) = setup();
+        let model = shadow_setup(0.5);
+        g.reserve_cells(Cell::new(0, 0), Cell::new(3, 0));
+        assert!(g.add_log_odds(Cell::new(3, 0), 2.0, &pool));
+        let pose = Pose2::new(0.0, 0.05, 0.0);
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.75 }, &pool);
+        assert_eq!(g.log_odds(Cell::new(3, 0)), 1.75);
+        for ix in 4..=6 {
+            assert_eq!(g.log_odds(Cell::new(ix, 0)), -0.5, "cell {ix}");
+        }
+    }
+
+    /// A wrong wall wears down: at 2.25 it shields the first reading and falls to 2.0, so the
+    /// second reading clears behind it (and takes it to 1.75).
+    #[test]
+    fn a_wall_worn_below_the_threshold_lets_the_cone_through() {
+        let (mut g, _, mount, pool) = setup();
+        let model = shadow_setup(0.5);
+        g.reserve_cells(Cell::new(0, 0), Cell::new(3, 0));
+        assert!(g.add_log_odds(Cell::new(3, 0), 2.25, &pool));
+        let pose = Pose2::new(0.0, 0.05, 0.0);
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.75 }, &pool);
+        assert_eq!(g.log_odds(Cell::new(3, 0)), 2.0);
+        assert_eq!(g.log_odds(Cell::new(5, 0)), 0.0);
+        model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.75 }, &pool);
+        assert_eq!(g.log_odds(Cell::new(3, 0)), 1.75);
+        for ix in 4..=6 {
+            assert_eq!(g.log_odds(Cell::new(ix, 0)), -0.5, "cell {ix}");
+        }
+    }
+
+    /// A no-echo reading is shielded too: a confirmed no-echo clears to 1.0 m, but not behind a
+    /// wall at 0.35 m.
+    #[test]
+    fn a_sure_wall_stops_the_clearing_of_a_no_echo() {
+        let (mut g, _, mount, pool) = setup();
+        let model = shadow_setup(0.5);
+        g.reserve_cells(Cell::new(0, 0), Cell::new(3, 0));
+        assert!(g.add_log_odds(Cell::new(3, 0), 3.0, &pool));
+        let pose = Pose2::new(0.0, 0.05, 0.0);
+        model.integrate_after(&mut g, &pose, &mount, SonarReading::NoEcho, true, &pool);
+        assert_eq!(g.log_odds(Cell::new(2, 0)), -0.5);
+        for ix in 4..=9 {
+            assert_eq!(g.log_odds(Cell::new(ix, 0)), 0.0, "cell {ix}");
         }
     }
 

@@ -151,9 +151,38 @@ impl TileWriter<'_> {
         self.add_run_by(line, first, last, |v| switch.delta_for(v, delta_steps));
     }
 
+    /// Like [`add_run_switched`](Self::add_run_switched), for the cells `k` of the run whose bit
+    /// `1 << k` is set in `keep`; the others stay as they are.
+    #[inline]
+    pub fn add_run_masked(
+        &mut self,
+        line: TileLine,
+        first: usize,
+        last: usize,
+        delta_steps: i16,
+        switch: DeltaSwitch,
+        keep: u16,
+    ) {
+        self.add_run_by_cell(
+            line,
+            first,
+            last,
+            |k, v| {
+                if keep >> k & 1 == 1 { switch.delta_for(v, delta_steps) } else { 0 }
+            },
+        );
+    }
+
     /// Adds `delta_of(cell value)` to each cell of the run, clamped.
     #[inline]
     fn add_run_by(&mut self, line: TileLine, first: usize, last: usize, delta_of: impl Fn(i16) -> i16) {
+        self.add_run_by_cell(line, first, last, |_, v| delta_of(v));
+    }
+
+    /// Adds `delta_of(k, cell value)` to each cell `k` (its index along the line) of the run,
+    /// clamped.
+    #[inline]
+    fn add_run_by_cell(&mut self, line: TileLine, first: usize, last: usize, delta_of: impl Fn(usize, i16) -> i16) {
         let side = TILE_SIDE as usize;
         let last = last.min(side - 1);
         let index = match line {
@@ -163,7 +192,7 @@ impl TileWriter<'_> {
             return;
         }
         let (lo, hi) = (self.min_steps, self.max_steps);
-        let updated = |v: i16| v.saturating_add(delta_of(v)).max(lo).min(hi);
+        let updated = |k: usize, v: i16| v.saturating_add(delta_of(k, v)).max(lo).min(hi);
         match line {
             TileLine::Row(row) => {
                 // The whole row, the cells outside the run selected unchanged: a fixed 16-lane
@@ -173,13 +202,13 @@ impl TileWriter<'_> {
                 let cells = &mut self.log_odds_steps[row * side..(row + 1) * side];
                 for (k, v) in (0i16..).zip(cells.iter_mut()) {
                     let inside = k >= first && k <= last;
-                    *v = if inside { updated(*v) } else { *v };
+                    *v = if inside { updated(k as usize, *v) } else { *v };
                 }
             }
             TileLine::Column(col) => {
                 // Each chunk starts with a cell of the column (`step_by` cost three times as much).
                 let cells = &mut self.log_odds_steps[first * side + col..=last * side + col];
-                cells.chunks_mut(side).for_each(|row| row[0] = updated(row[0]));
+                cells.chunks_mut(side).zip(first..).for_each(|(row, k)| row[0] = updated(k, row[0]));
             }
         }
     }
@@ -284,6 +313,16 @@ impl OccupancyGrid {
                 None => 0.0,
             },
             None => 0.0,
+        }
+    }
+
+    /// The cells of tile `(tile_x, tile_y)` (tile coordinates, `ix >> TILE_SHIFT`) in fixed-point
+    /// steps, row-major; all unknown (0) where the tile was never written.
+    #[inline]
+    pub fn tile_steps(&self, tile_x: i32, tile_y: i32) -> &[i16; TILE_CELLS] {
+        match self.slot_of(Cell::new(tile_x << TILE_SHIFT, tile_y << TILE_SHIFT)) {
+            Some((slot, _)) => self.tiles[slot].as_ref().map_or(&UNKNOWN_CELLS, |tile| &tile.log_odds_steps),
+            None => &UNKNOWN_CELLS,
         }
     }
 

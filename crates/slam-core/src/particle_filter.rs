@@ -186,6 +186,14 @@ impl FilterConfig {
             s.known_occupied_log_odds,
             "must be positive and below grid.max_log_odds (no cell could rise above it)",
         )?;
+        if let Some(v) = s.shadow_log_odds {
+            check(
+                v > 0.0 && v < g.max_log_odds,
+                "inverse_sonar.shadow_log_odds",
+                v,
+                "must be positive and below grid.max_log_odds (no cell could shield)",
+            )?;
+        }
         let m = &self.motion;
         for (n, v) in [
             ("motion.translation_sigma_per_m", m.translation_sigma_per_m),
@@ -631,6 +639,9 @@ mod tests {
         assert_eq!(invalid(|c| c.inverse_sonar.known_free_log_odds = -2.0), "inverse_sonar.known_free_log_odds");
         assert_eq!(invalid(|c| c.inverse_sonar.known_free_log_odds = 0.0), "inverse_sonar.known_free_log_odds");
         assert_eq!(invalid(|c| c.inverse_sonar.known_occupied_log_odds = 3.5), "inverse_sonar.known_occupied_log_odds");
+        assert_eq!(invalid(|c| c.inverse_sonar.shadow_log_odds = Some(3.5)), "inverse_sonar.shadow_log_odds");
+        assert_eq!(invalid(|c| c.inverse_sonar.shadow_log_odds = Some(0.0)), "inverse_sonar.shadow_log_odds");
+        assert_eq!(invalid(|c| c.inverse_sonar.shadow_log_odds = Some(f64::NAN)), "inverse_sonar.shadow_log_odds");
         assert_eq!(invalid(|c| c.inverse_sonar.known_free_arc_factor = 1.5), "inverse_sonar.known_free_arc_factor");
         assert_eq!(invalid(|c| c.inverse_sonar.arc_before_range_m = -0.01), "inverse_sonar.arc_before_range_m");
         assert_eq!(invalid(|c| c.inverse_sonar.arc_before_range_m = 0.09), "inverse_sonar.arc_before_range_m");
