@@ -19,6 +19,9 @@
 //!   A sonar's second no-echo in a row may clear farther (`confirmed_no_echo_clear_m`, unset by
 //!   default): walking past an open door to a deep room, the cone hears nothing through it for
 //!   several steps, while the echoes from the door's frames draw arcs across it;
+//! - walls the map is sure of may shield the free part of the cone behind them
+//!   (`shadow_log_odds`, unset by default), so that a random echo or a dropout's clearing does
+//!   not open free space on the far side of a wall;
 //! - free updates can be limited to the cone's axis (`free_cone_fraction`), for sonars that miss
 //!   walls seen at a glancing angle (specular reflection). The default clears the whole cone: the
 //!   simulated sonar returns the nearest echo inside its cone, so everything short of it is free.
