@@ -97,12 +97,13 @@ pub struct InverseSonarConfig {
     /// Log-odds above which a cell in the free part of the cone shields the cells behind it from
     /// the free evidence (default: unset, nothing shields): a wall the map is sure of stops the
     /// clearing of a reading, as it stops a ray, so a random echo longer than the room or a
-    /// dropout's no-echo clearing does not open free space behind it. The shielding cell itself
-    /// takes the reading's evidence as before, so a wrong wall (an arc drawn across a door) still
-    /// wears down and then lets the cones through. Behind means farther than the shielding cell
-    /// by more than half a cell on a bearing it covers (bearings in 64 bins across the cone);
+    /// dropout's no-echo clearing does not open free space behind it. The nearest such cell of a
+    /// bearing takes the reading's evidence as before, so a wrong wall (an arc drawn across a
+    /// door) still wears down, a layer of cells at a time, and then lets the cones through.
+    /// Behind means farther than the shielding cell by more than half a cell on a bearing it
+    /// covers (its width seen from the sensor, rounded out to whole bins of 64 across the cone);
     /// arcs are never shielded. Cones wider than a half plane are not shielded. Must be positive
-    /// and below the grid's `max_log_odds` (validated).
+    /// and below the grid's `max_log_odds` by more than one fixed-point step (validated).
     pub shadow_log_odds: Option<f64>,
     /// Log-odds above which a cell counts as known occupied for `known_occupied_free_factor`
     /// (default 2.0, p = 0.88); below the grid's `max_log_odds` (validated).
@@ -197,8 +198,9 @@ impl InverseSonarModel {
     /// held less than `known_free_log_odds` before this reading); short of it (`r < z - before`)
     /// and within the free part of the cone it gains `free_log_odds` (times
     /// `known_occupied_free_factor` when it held more than `known_occupied_log_odds`); beyond the
-    /// arc nothing changes. A no-echo reading only clears, up to `no_echo_clear_m`. The thresholds
-    /// hold in the grid's fixed-point steps.
+    /// arc nothing changes, and with `shadow_log_odds` set the free cells behind a cell held above
+    /// it gain nothing either. A no-echo reading only clears, up to `no_echo_clear_m`. The
+    /// thresholds hold in the grid's fixed-point steps.
     pub fn integrate(
         &self,
         grid: &mut OccupancyGrid,
@@ -1190,20 +1192,29 @@ mod tests {
             half_cells in 0i32..60, no_echo in proptest::bool::ANY,
             fraction in proptest::sample::select(vec![0.0, 0.5, 1.0]),
             resolution in proptest::sample::select(vec![0.025, 0.05, 0.1]),
-            centred in proptest::bool::ANY,
+            centred in proptest::bool::ANY, shadow in proptest::option::of(0.1f64..3.4),
+            longer_first_half_cells in 0i32..20, passes in 1usize..=3,
         ) {
             let half = 0.5 * f64::to_radians(opening_deg);
             let yaw = quarter as f64 * std::f64::consts::FRAC_PI_4 + edge_along_row * half;
             // The default band `[z, z + depth]`, or the centred one that replays of older
             // recordings use.
             let arc_before_range_m = if centred { 0.04 } else { 0.0 };
-            let config =
-                InverseSonarConfig { free_cone_fraction: fraction, arc_before_range_m, ..InverseSonarConfig::default() };
+            let config = InverseSonarConfig {
+                free_cone_fraction: fraction,
+                arc_before_range_m,
+                shadow_log_odds: shadow,
+                ..InverseSonarConfig::default()
+            };
             let mount = SonarMount { opening_rad: opening_deg.to_radians(), max_range_m: 4.0, ..SonarMount::default() };
             let range = half_cells as f64 * 0.5 * resolution;
             let reading = if no_echo { SonarReading::NoEcho } else { SonarReading::Echo { range_m: range } };
             let pose = Pose2::new(kx as f64 * 0.5 * resolution, ky as f64 * 0.5 * resolution, yaw);
-            integrate_equals_the_reference(&config, &pose, &mount, &[reading], resolution, 1)?;
+            // A longer echo before the reading, over passes: the reading's arcs and the longer
+            // one's lie in each other's free parts, so walls shield, in the rows left to the
+            // per-cell test too.
+            let longer = SonarReading::Echo { range_m: range + longer_first_half_cells as f64 * 0.5 * resolution };
+            integrate_equals_the_reference(&config, &pose, &mount, &[longer, reading, reading], resolution, passes)?;
         }
     }
 

@@ -13,7 +13,7 @@ use crate::resampling::{ResamplingConfig, effective_sample_size, resample};
 use crate::rng::{RESAMPLING_STREAM, stream_rng};
 use crate::sensor_model::{SensorModel, SensorModelKind};
 use crate::sensors::{CrawlerGeometry, ImuReading, SonarMount, SonarReading};
-use crate::tile::TilePool;
+use crate::tile::{TilePool, log_odds_to_steps};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -187,11 +187,14 @@ impl FilterConfig {
             "must be positive and below grid.max_log_odds (no cell could rise above it)",
         )?;
         if let Some(v) = s.shadow_log_odds {
+            // In the grid's fixed-point steps: a value that rounds to the top step lets no cell
+            // rise above it.
+            let (steps, max_steps) = (log_odds_to_steps(v as f32), log_odds_to_steps(g.max_log_odds as f32));
             check(
-                v > 0.0 && v < g.max_log_odds,
+                v > 0.0 && steps < max_steps,
                 "inverse_sonar.shadow_log_odds",
                 v,
-                "must be positive and below grid.max_log_odds (no cell could shield)",
+                "must be positive and below grid.max_log_odds by more than a fixed-point step (1/1024), else no cell could shield",
             )?;
         }
         let m = &self.motion;
@@ -640,6 +643,7 @@ mod tests {
         assert_eq!(invalid(|c| c.inverse_sonar.known_free_log_odds = 0.0), "inverse_sonar.known_free_log_odds");
         assert_eq!(invalid(|c| c.inverse_sonar.known_occupied_log_odds = 3.5), "inverse_sonar.known_occupied_log_odds");
         assert_eq!(invalid(|c| c.inverse_sonar.shadow_log_odds = Some(3.5)), "inverse_sonar.shadow_log_odds");
+        assert_eq!(invalid(|c| c.inverse_sonar.shadow_log_odds = Some(3.4997)), "inverse_sonar.shadow_log_odds");
         assert_eq!(invalid(|c| c.inverse_sonar.shadow_log_odds = Some(0.0)), "inverse_sonar.shadow_log_odds");
         assert_eq!(invalid(|c| c.inverse_sonar.shadow_log_odds = Some(f64::NAN)), "inverse_sonar.shadow_log_odds");
         assert_eq!(invalid(|c| c.inverse_sonar.known_free_arc_factor = 1.5), "inverse_sonar.known_free_arc_factor");
