@@ -1222,9 +1222,21 @@ mod tests {
         }
     }
 
-    /// A model shielding behind cells above 2.0, with the setup's other settings.
-    fn shadow_setup(free_cone_fraction: f64) -> InverseSonarModel {
-        InverseSonarModel::new(&InverseSonarConfig { shadow_log_odds: Some(2.0), free_cone_fraction, ..setup_config() })
+    /// The setup with a model shielding behind cells above 2.0 and cell (3, 0) (centre 0.35 m ahead
+    /// of the sensor, on the axis) at `wall_log_odds`; the sensor at (0, 0.05) facing +x.
+    fn wall_in_cell_3(
+        free_cone_fraction: f64,
+        wall_log_odds: f32,
+    ) -> (OccupancyGrid, InverseSonarModel, SonarMount, TilePool, Pose2) {
+        let (mut g, _, mount, pool) = setup();
+        let model = InverseSonarModel::new(&InverseSonarConfig {
+            shadow_log_odds: Some(2.0),
+            free_cone_fraction,
+            ..setup_config()
+        });
+        g.reserve_cells(Cell::new(0, 0), Cell::new(3, 0));
+        assert!(g.add_log_odds(Cell::new(3, 0), wall_log_odds, &pool));
+        (g, model, mount, pool, Pose2::new(0.0, 0.05, 0.0))
     }
 
     /// Sensor at (0, 0.05) facing +x, echo at 0.75 m: the arc is 0.70 <= r <= 0.80, so on the axis
@@ -1233,11 +1245,7 @@ mod tests {
     /// evidence a known occupied cell gets (-0.5 x 0.5), the arc its +1.
     #[test]
     fn a_sure_wall_shields_the_free_cells_behind_it() {
-        let (mut g, _, mount, pool) = setup();
-        let model = shadow_setup(0.5);
-        g.reserve_cells(Cell::new(0, 0), Cell::new(3, 0));
-        assert!(g.add_log_odds(Cell::new(3, 0), 3.0, &pool));
-        let pose = Pose2::new(0.0, 0.05, 0.0);
+        let (mut g, model, mount, pool, pose) = wall_in_cell_3(0.5, 3.0);
         model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.75 }, &pool);
         for ix in 0..=2 {
             assert_eq!(g.log_odds(Cell::new(ix, 0)), -0.5, "cell {ix}");
@@ -1256,11 +1264,7 @@ mod tests {
     /// and (10, 1), at tangents 0 and 0.095 and 1.05 m, are shielded.
     #[test]
     fn the_shadow_covers_only_the_walls_bearings() {
-        let (mut g, _, mount, pool) = setup();
-        let model = shadow_setup(1.0);
-        g.reserve_cells(Cell::new(0, 0), Cell::new(3, 0));
-        assert!(g.add_log_odds(Cell::new(3, 0), 3.0, &pool));
-        let pose = Pose2::new(0.0, 0.05, 0.0);
+        let (mut g, model, mount, pool, pose) = wall_in_cell_3(1.0, 3.0);
         model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 1.55 }, &pool);
         assert_eq!(g.log_odds(Cell::new(7, 2)), -0.5);
         assert_eq!(g.log_odds(Cell::new(10, 0)), 0.0);
@@ -1273,11 +1277,7 @@ mod tests {
     /// behind it are cleared as without the option.
     #[test]
     fn a_wall_at_the_threshold_shields_nothing() {
-        let (mut g, _, mount, pool) = setup();
-        let model = shadow_setup(0.5);
-        g.reserve_cells(Cell::new(0, 0), Cell::new(3, 0));
-        assert!(g.add_log_odds(Cell::new(3, 0), 2.0, &pool));
-        let pose = Pose2::new(0.0, 0.05, 0.0);
+        let (mut g, model, mount, pool, pose) = wall_in_cell_3(0.5, 2.0);
         model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.75 }, &pool);
         assert_eq!(g.log_odds(Cell::new(3, 0)), 1.75);
         for ix in 4..=6 {
@@ -1289,11 +1289,7 @@ mod tests {
     /// second reading clears behind it (and takes it to 1.75).
     #[test]
     fn a_wall_worn_below_the_threshold_lets_the_cone_through() {
-        let (mut g, _, mount, pool) = setup();
-        let model = shadow_setup(0.5);
-        g.reserve_cells(Cell::new(0, 0), Cell::new(3, 0));
-        assert!(g.add_log_odds(Cell::new(3, 0), 2.25, &pool));
-        let pose = Pose2::new(0.0, 0.05, 0.0);
+        let (mut g, model, mount, pool, pose) = wall_in_cell_3(0.5, 2.25);
         model.integrate(&mut g, &pose, &mount, SonarReading::Echo { range_m: 0.75 }, &pool);
         assert_eq!(g.log_odds(Cell::new(3, 0)), 2.0);
         assert_eq!(g.log_odds(Cell::new(5, 0)), 0.0);
@@ -1308,11 +1304,7 @@ mod tests {
     /// wall at 0.35 m.
     #[test]
     fn a_sure_wall_stops_the_clearing_of_a_no_echo() {
-        let (mut g, _, mount, pool) = setup();
-        let model = shadow_setup(0.5);
-        g.reserve_cells(Cell::new(0, 0), Cell::new(3, 0));
-        assert!(g.add_log_odds(Cell::new(3, 0), 3.0, &pool));
-        let pose = Pose2::new(0.0, 0.05, 0.0);
+        let (mut g, model, mount, pool, pose) = wall_in_cell_3(0.5, 3.0);
         model.integrate_after(&mut g, &pose, &mount, SonarReading::NoEcho, true, &pool);
         assert_eq!(g.log_odds(Cell::new(2, 0)), -0.5);
         for ix in 4..=9 {
