@@ -105,10 +105,10 @@ pub struct InverseSonarConfig {
     /// arcs are never shielded. Cones wider than a half plane are not shielded. Must be positive
     /// and below the grid's `max_log_odds` by more than one fixed-point step (validated). On the
     /// same readings of the Intel building, 3.4 cuts the free space mapped more than 1 m beyond
-    /// the walls by 93 % and maps as much true free space. Exploring with it covers as much in
-    /// the end (Intel, 8 seeds; the loop, 36), but on the loop fewer runs stop "explored", and it
-    /// costs 68 to 79 % more per step, so it is off by default (`docs/experiments.md`, "Walls
-    /// that shadow the cone").
+    /// the walls by 93 % and maps as much true free space. Exploring Intel with it (8 seeds, a
+    /// calibrated gyro) ends as far as without it, but on the loop it explores less (mean 0.903
+    /// against 0.920), and it costs 68 to 79 % more per step, so it is off by default
+    /// (`docs/experiments.md`, "Walls that shadow the cone").
     pub shadow_log_odds: Option<f64>,
     /// Log-odds above which a cell counts as known occupied for `known_occupied_free_factor`
     /// (default 2.0, p = 0.88); below the grid's `max_log_odds` (validated).
