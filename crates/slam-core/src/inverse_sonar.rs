@@ -449,10 +449,8 @@ impl ConeCellTest {
     /// offset).
     #[inline]
     fn offsets(&self, ix: i32, dy: f64) -> (f64, f64, f64) {
-        let dx = (ix as f64 + 0.5) * self.resolution_m - self.run_origin_m;
-        let along = self.cos * dx + self.sin * dy;
-        let across = (-self.sin * dx + self.cos * dy).abs();
-        (along, across, dx * dx + dy * dy)
+        let (along, across, r_sq) = self.signed_offsets(ix, dy);
+        (along, across.abs(), r_sq)
     }
 
     /// Like [`offsets`](Self::offsets), with the across offset signed (positive left of the axis
@@ -465,16 +463,26 @@ impl ConeCellTest {
         (along, across, dx * dx + dy * dy)
     }
 
-    /// Whether the centre lies in the free part of the cone: inside it, short of the arc and in
-    /// the free wedge (where [`delta`](Self::delta) gives the free increment).
+    /// The part of the cone cell `ix`'s centre lies in, in the row `dy` above the apex.
+    #[inline]
+    fn part(&self, ix: i32, dy: f64) -> ConePart {
+        let (along, across, r_sq) = self.offsets(ix, dy);
+        if !(along > 0.0 && across <= along * self.tan_half && r_sq <= self.reach_sq) {
+            ConePart::Outside
+        } else if r_sq >= self.arc_start_sq {
+            ConePart::Arc
+        } else if across <= along * self.tan_free {
+            ConePart::Free
+        } else {
+            ConePart::Outside
+        }
+    }
+
+    /// Whether the centre lies in the free part of the cone, where [`delta`](Self::delta) gives
+    /// the free increment.
     #[inline]
     fn in_free_part(&self, ix: i32, dy: f64) -> bool {
-        let (along, across, r_sq) = self.offsets(ix, dy);
-        along > 0.0
-            && across <= along * self.tan_half
-            && r_sq <= self.reach_sq
-            && r_sq < self.arc_start_sq
-            && across <= along * self.tan_free
+        self.part(ix, dy) == ConePart::Free
     }
 
     /// Whether the centre lies in the cone's wedge (ignoring its radius).
@@ -507,17 +515,23 @@ impl ConeCellTest {
     /// untouched cells), with the switch for the cells the map is sure of.
     #[inline]
     fn delta(&self, ix: i32, dy: f64) -> (i16, DeltaSwitch) {
-        let (along, across, r_sq) = self.offsets(ix, dy);
-        if !(along > 0.0 && across <= along * self.tan_half && r_sq <= self.reach_sq) {
-            (0, DeltaSwitch::NONE)
-        } else if r_sq >= self.arc_start_sq {
-            (self.occupied, self.arc_switch)
-        } else if across <= along * self.tan_free {
-            (self.free, self.free_switch)
-        } else {
-            (0, DeltaSwitch::NONE)
+        match self.part(ix, dy) {
+            ConePart::Arc => (self.occupied, self.arc_switch),
+            ConePart::Free => (self.free, self.free_switch),
+            ConePart::Outside => (0, DeltaSwitch::NONE),
         }
     }
+}
+
+/// Where a cell centre lies in a reading's cone ([`ConeCellTest::part`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ConePart {
+    /// Outside the cone, beyond its reach, or outside the free wedge short of the arc: untouched.
+    Outside,
+    /// On the arc: occupied evidence.
+    Arc,
+    /// Short of the arc in the free wedge: free evidence (unless a wall shields it).
+    Free,
 }
 
 /// Cells `first..=last` of a row that gain `delta` fixed-point steps (empty when `first > last`).
