@@ -897,3 +897,58 @@ fn a_door_drawn_shut_is_opened_by_looking_from_close_by() {
     assert_eq!(reason, StopReason::StepBudget { steps: budget }, "{reason:?}");
     assert!(explorer.frontiers_left().is_empty(), "{:?}", explorer.frontiers_left());
 }
+
+/// A random echo cleared its cone through a wall ([`ExploreConfig::look_gap_m`] and
+/// [`explore::look_point`]): the wall between the two rooms has no door, but the map holds a free
+/// strip through it at iy = 12, walled by arcs for its first 7 cells east of the wall and open to
+/// unknown cells from ix = 31 on. Its frontier lies 0.55 m and more from the nearest cell the
+/// robot can reach (ix = 20, with the inflation of 2.6 cells), farther than a look reaches, but the
+/// strip joins it to the gap in the wall, and the test's sensor maps the gap as the wall it is only
+/// from within 5 cells (0.25 m). Without looks the run stops with the frontier unreachable; with
+/// them the robot walks to the gap, the wall closes, and the strip is an isolated patch.
+#[test]
+fn a_strip_cleared_through_a_wall_is_closed_by_looking_at_its_gap() {
+    let world = World::rooms(0, 23);
+    let gap = Cell::new(23, 12);
+    let run = |look_gap_m: f64| {
+        let pool = TilePool::new(64);
+        let mut map = OccupancyGrid::new(&GridConfig::default());
+        for ix in 23..=35 {
+            map.set_log_odds(Cell::new(ix, 12), -2.0, &pool);
+        }
+        for ix in 24..=30 {
+            map.set_log_odds(Cell::new(ix, 11), 3.0, &pool);
+            map.set_log_odds(Cell::new(ix, 13), 3.0, &pool);
+        }
+        let mut explorer = Explorer::new(ExploreConfig { look_gap_m, ..ExploreConfig::default() });
+        let mut pose = Pose2::new(0.3, 0.6, 0.0);
+        loop {
+            let before = map.log_odds(gap);
+            world.sense(&mut map, &pool, &pose, 12);
+            let here = Cell::new((pose.x_m / RES).floor() as i32, (pose.y_m / RES).floor() as i32);
+            if (gap.ix - here.ix).pow(2) + (gap.iy - here.iy).pow(2) > 25 {
+                map.set_log_odds(gap, before, &pool);
+            }
+            match explorer.next_command(&map, &pose) {
+                ExploreDecision::Move(cmd) => {
+                    let next = cmd.apply(&pose);
+                    assert!(!world.collides(next.x_m, next.y_m, explorer.config().robot_radius_m));
+                    pose = next;
+                }
+                ExploreDecision::Stop(reason) => return (reason, map, explorer),
+            }
+            assert!(explorer.steps() < 5000, "no stop");
+        }
+    };
+    let (reason, map, explorer) = run(0.0);
+    assert!(matches!(reason, StopReason::UnreachableFrontiersRemain { count: 1 }), "{reason:?}");
+    assert_eq!(map.state(gap), slam_core::CellState::Free, "the gap stays open from afar");
+    assert_eq!(explorer.look_walks(), 0);
+    let (reason, map, explorer) = run(0.5);
+    assert!(matches!(reason, StopReason::Explored { isolated: 1, pockets: 0 }), "{reason:?}");
+    assert!(map.is_occupied(gap), "the look closed the gap");
+    assert_eq!(explorer.look_walks(), 1);
+    let left = explorer.frontiers_left();
+    assert!(left.len() == 1 && left[0].status == FrontierStatus::Isolated, "{left:?}");
+    assert!(left[0].x_m > 31.0 * RES, "the strip's frontier: {left:?}");
+}
