@@ -13,9 +13,8 @@
 //!    that stays closes the door the robot came through), and stop only when that reaches nothing
 //!    either (the same when the robot is trapped inside the inflation); with `look_gap_m` set (the
 //!    default), a stop with frontiers unreachable first walks to the reachable cell nearest to one of them,
-//!    or else to the mouth of the passage that joins it to the robot's space (a gap that a cone
-//!    cleared through a wall), and looks around there, each frontier and mouth once
-//!    ([`look_point`](crate::look_point));
+//!    or to the free passage that leads to it (a strip that a cone cleared through a wall), and
+//!    looks around there, each frontier once ([`look_point`](crate::look_point));
 //! 3. if the robot already stands within reach of it, turn on the spot so the sonars sweep it;
 //!    if its goal cell is next to the robot (`direct_walk_cells`), walk straight to it with the PID;
 //!    otherwise plan with [`DStarLite`], reusing the planner while the goal and the window stay the
@@ -116,12 +115,11 @@ pub struct ExploreConfig {
     /// with `UnreachableFrontiersRemain`. 0 counts no pocket.
     pub max_pocket_cells: usize,
     /// Before stopping with frontiers unreachable, walk to the reachable cell nearest to one of
-    /// them, if it lies within this many metres of a frontier cell, or else to the mouth of the
-    /// frontier's passage (the cells the robot cannot reach that join it to the robot's space),
-    /// and look around there; each frontier and mouth once, the shortest walk first
-    /// ([`look_point`](crate::look_point)). A door that the arcs of the sonar cones drew shut from
-    /// across a corridor opens to cones from close by; a gap that a cone cleared through a wall
-    /// closes to them.
+    /// them, if it lies within this many metres of a frontier cell or of the frontier's passage
+    /// (the free cells the robot cannot reach that join it), and look around there; each frontier
+    /// once, the shortest walk first ([`look_point`](crate::look_point)). A door that the arcs of
+    /// the sonar cones drew shut from across a corridor opens to cones from close by; a gap that a
+    /// cone cleared through a wall closes to them.
     /// Looks change only runs that would have stopped with frontiers unreachable. Default 0.5 m;
     /// 0 turns them off. Over 36 loop explorations: 27 stops "explored" against 20, no run worse,
     /// paired +0.005 explored (SE 0.005), no collision (`docs/experiments.md`, "Looking at the
@@ -473,11 +471,10 @@ pub struct Explorer {
     /// The frontiers judged by the decision to stop, once the explorer has stopped for want of a
     /// frontier to pursue.
     frontiers_left: Vec<FrontierLeft>,
-    /// The frontier cells looked at from the nearest reachable cell, and the passages' mouths
-    /// looked at ([`ExploreConfig::look_gap_m`]).
+    /// The frontier cells looked at from the nearest reachable cell ([`ExploreConfig::look_gap_m`]).
     looked_at: Vec<Cell>,
-    /// The look point being walked to, the frontier cell it is for, and the cell it faces.
-    look: Option<(Cell, Cell, Cell)>,
+    /// The look point being walked to, and the frontier cell it faces.
+    look: Option<(Cell, Cell)>,
     /// Walks to a look point begun so far.
     look_walks: u64,
     /// Escapes from the inflation that crossed mapped walls under the robot's footprint.
@@ -1242,7 +1239,7 @@ impl Explorer {
             .collect();
         // Keep walking to the current look point while its frontier is still left.
         let mut walking = false;
-        if let Some((_, cell, _)) = self.look {
+        if let Some((_, cell)) = self.look {
             let same: Vec<Frontier> =
                 candidates.iter().filter(|f| f.cells.iter().any(|&c| near(c, cell))).cloned().collect();
             if !same.is_empty() {
@@ -1250,10 +1247,9 @@ impl Explorer {
                 walking = true;
             }
         }
-        let looked_at = |target: Cell| self.looked_at.iter().any(|&l| near(target, l));
-        let found = closest_look_point(nav, inflated, &candidates, robot, max_gap, looked_at);
+        let found = closest_look_point(nav, inflated, &candidates, robot, max_gap);
         self.look_walks += u64::from(found.is_some() && !walking);
-        self.look = found.map(|l| (l.look_from, l.frontier_cell, l.target_cell));
+        self.look = found.map(|l| (l.look_from, l.frontier_cell));
         let found = found?;
         Some(FrontierReach { frontier: LOOK_POINT, goal: found.look_from, path_cost: found.path_cost, expanded: 0 })
     }
@@ -1311,11 +1307,8 @@ impl Explorer {
         } else if reach.path_cost <= DIAGONAL_COST {
             // At the look point: the frontier is looked at once; the turns on the spot that follow
             // (`blocked_look_arounds`) sweep the sonars over it from here.
-            if let Some((_, cell, target)) = self.look.take() {
+            if let Some((_, cell)) = self.look.take() {
                 self.looked_at.push(cell);
-                if target != cell {
-                    self.looked_at.push(target);
-                }
             }
             self.blocked_looks = 0;
             self.progress.clear();
