@@ -12,9 +12,8 @@
 //!    search), then plan over the robot's own [`Trail`] as well (`trail_steps`: an arc
 //!    that stays closes the door the robot came through), and stop only when that reaches nothing
 //!    either (the same when the robot is trapped inside the inflation); with `look_gap_m` set (the
-//!    default), a stop with frontiers unreachable first walks to the reachable cell nearest to one of them,
-//!    or to the free passage that leads to it (a strip that a cone cleared through a wall), and
-//!    looks around there, each frontier once ([`look_point`](crate::look_point));
+//!    default), a stop with frontiers unreachable first walks to the reachable cell nearest to one of them
+//!    and looks around there, each frontier once ([`look_point`](crate::look_point));
 //! 3. if the robot already stands within reach of it, turn on the spot so the sonars sweep it;
 //!    if its goal cell is next to the robot (`direct_walk_cells`), walk straight to it with the PID;
 //!    otherwise plan with [`DStarLite`], reusing the planner while the goal and the window stay the
@@ -115,11 +114,9 @@ pub struct ExploreConfig {
     /// with `UnreachableFrontiersRemain`. 0 counts no pocket.
     pub max_pocket_cells: usize,
     /// Before stopping with frontiers unreachable, walk to the reachable cell nearest to one of
-    /// them, if it lies within this many metres of a frontier cell or of the frontier's passage
-    /// (the free cells the robot cannot reach that join it), and look around there; each frontier
-    /// once, the shortest walk first ([`look_point`](crate::look_point)). A door that the arcs of
-    /// the sonar cones drew shut from across a corridor opens to cones from close by; a gap that a
-    /// cone cleared through a wall closes to them.
+    /// them, if it lies within this many metres of a frontier cell, and look around there; each
+    /// frontier once, the shortest walk first ([`look_point`](crate::look_point)). A door that the
+    /// arcs of the sonar cones drew shut from across a corridor opens to cones from close by.
     /// Looks change only runs that would have stopped with frontiers unreachable. Default 0.5 m;
     /// 0 turns them off. Over 36 loop explorations: 27 stops "explored" against 20, no run worse,
     /// paired +0.005 explored (SE 0.005), no collision (`docs/experiments.md`, "Looking at the
@@ -1247,7 +1244,7 @@ impl Explorer {
                 walking = true;
             }
         }
-        let found = closest_look_point(nav, inflated, &candidates, robot, max_gap);
+        let found = closest_look_point(inflated, &candidates, robot, max_gap);
         self.look_walks += u64::from(found.is_some() && !walking);
         self.look = found.map(|l| (l.look_from, l.frontier_cell));
         let found = found?;
