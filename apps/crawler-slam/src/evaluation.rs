@@ -2,7 +2,9 @@
 //! particle's map against the world's walls.
 
 use sim::World;
-use slam_core::metrics::{MapScore, TrajectoryErrors, map_score, relative_pose_error, trajectory_errors};
+use slam_core::metrics::{
+    MapScore, TrajectoryErrors, map_score, relative_pose_error, running_ate_below_from_step, trajectory_errors,
+};
 use slam_core::{Cell, CellState, CrawlerGeometry, OccupancyGrid, Pose2};
 
 use crate::report::{DeadReckoningReport, FilterReport, RunReport};
@@ -83,6 +85,11 @@ pub fn evaluate<S: CrawlerSource>(
                 mse_y_m2: e.mse_y_m2,
                 heading_rmse_rad: e.heading_rmse_rad,
                 cumulative_error_m: e.cumulative_error_m,
+                ate_below_dead_reckoning_from_step: running_ate_below_from_step(
+                    &at_truth(&track.estimates),
+                    &at_truth(&session.dead_reckoning),
+                    &truth,
+                ),
                 rpe1_m: rpe1.map(|r| r.0),
                 rpe1_rad: rpe1.map(|r| r.1),
                 rpe10_m: rpe10.map(|r| r.0),

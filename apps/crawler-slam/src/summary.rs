@@ -45,6 +45,10 @@ pub struct SummaryRow {
     pub heading_rmse_rad: Option<f64>,
     /// Sum of position errors over steps, metres.
     pub cumulative_error_m: f64,
+    /// The first step from which the running ATE stays below dead reckoning's (empty when it does
+    /// not end below, and in summaries made before it).
+    #[serde(default)]
+    pub ate_below_dr_from_step: Option<usize>,
     /// RPE over 1 step, translation, metres.
     pub rpe1_m: Option<f64>,
     /// RPE over 1 step, rotation, radians.
@@ -92,6 +96,7 @@ impl SummaryRow {
                 mse_y_m2: f.mse_y_m2,
                 heading_rmse_rad: f.heading_rmse_rad,
                 cumulative_error_m: f.cumulative_error_m,
+                ate_below_dr_from_step: f.ate_below_dead_reckoning_from_step,
                 rpe1_m: f.rpe1_m,
                 rpe1_rad: f.rpe1_rad,
                 rpe10_m: f.rpe10_m,
@@ -391,6 +396,7 @@ mod tests {
             mse_y_m2: 0.0,
             heading_rmse_rad: None,
             cumulative_error_m: 0.0,
+            ate_below_dr_from_step: Some(1),
             rpe1_m: None,
             rpe1_rad: None,
             rpe10_m: None,

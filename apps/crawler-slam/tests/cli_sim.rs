@@ -234,24 +234,34 @@ fn a_recorded_sim_run_replays_to_the_same_report() {
 /// Per step from the 100th on, the running ATE (RMSE of the position error up to that step) of the
 /// first filter and of dead reckoning, from a run folder's `trajectories.csv`.
 fn running_ate(run_dir: &std::path::Path) -> Vec<(usize, f64, f64)> {
-    let csv = std::fs::read_to_string(run_dir.join("trajectories.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (tx, ty, dx, dy, fx, fy) =
-        (col("true_x_m"), col("true_y_m"), col("dr_x_m"), col("dr_y_m"), col("f0_x_m"), col("f0_y_m"));
     let (mut sum_f, mut sum_dr) = (0.0, 0.0);
     let mut running = Vec::new();
-    for (k, line) in lines.enumerate() {
-        let v: Vec<f64> = line.split(',').map(|s| s.parse().unwrap()).collect();
-        sum_f += (v[fx] - v[tx]).powi(2) + (v[fy] - v[ty]).powi(2);
-        sum_dr += (v[dx] - v[tx]).powi(2) + (v[dy] - v[ty]).powi(2);
+    for (k, (f, dr)) in squared_errors(run_dir).into_iter().enumerate() {
+        sum_f += f;
+        sum_dr += dr;
         let n = (k + 1) as f64;
         if k + 1 >= 100 {
             running.push((k + 1, (sum_f / n).sqrt(), (sum_dr / n).sqrt()));
         }
     }
     running
+}
+
+/// Per step of `trajectories.csv`, the squared position errors of the first filter and of dead
+/// reckoning, m^2.
+fn squared_errors(run_dir: &std::path::Path) -> Vec<(f64, f64)> {
+    let csv = std::fs::read_to_string(run_dir.join("trajectories.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (tx, ty, dx, dy, fx, fy) =
+        (col("true_x_m"), col("true_y_m"), col("dr_x_m"), col("dr_y_m"), col("f0_x_m"), col("f0_y_m"));
+    lines
+        .map(|line| {
+            let v: Vec<f64> = line.split(',').map(|s| s.parse().unwrap()).collect();
+            ((v[fx] - v[tx]).powi(2) + (v[fy] - v[ty]).powi(2), (v[dx] - v[tx]).powi(2) + (v[dy] - v[ty]).powi(2))
+        })
+        .collect()
 }
 
 /// `sim --goal X,Y` drives straight at the point on the estimate: it arrives across open floor, and
@@ -303,7 +313,25 @@ fn explore_loop_seed_1() -> (serde_json::Value, Vec<(usize, f64, f64)>) {
         ],
         None,
     );
+    let from_step = ate_below_dead_reckoning_from_step(&out);
+    assert_eq!(
+        r["filters"][0]["ate_below_dead_reckoning_from_step"].as_u64().map(|s| s as usize),
+        from_step,
+        "the report's step agrees with trajectories.csv"
+    );
     (r, running_ate(&out))
+}
+
+/// The first step from which the first filter's running ATE stays below dead reckoning's to the
+/// end, from `trajectories.csv` (as the report's `ate_below_dead_reckoning_from_step`).
+fn ate_below_dead_reckoning_from_step(run_dir: &std::path::Path) -> Option<usize> {
+    let (mut sum_f, mut sum_dr, mut from) = (0.0, 0.0, None);
+    for (k, (f, dr)) in squared_errors(run_dir).into_iter().enumerate() {
+        sum_f += f;
+        sum_dr += dr;
+        from = if sum_f < sum_dr { from.or(Some(k + 1)) } else { None };
+    }
+    from
 }
 
 /// Issue 5, what holds today on the loop world, over seeds 1-8 (one run is a chaotic closed loop:
@@ -391,6 +419,8 @@ fn issue_5_check_1_loop_is_explored_to_90_percent() {
     assert!(e["explored_fraction"].as_f64().unwrap() >= 0.9, "{e}");
     assert_eq!(e["collisions"], 0, "{e}");
     assert!(running.iter().all(|&(_, lf, dr)| lf < dr));
+    let from_step = r["filters"][0]["ate_below_dead_reckoning_from_step"].as_u64().expect("below at the end");
+    assert!(from_step <= 100, "{from_step}");
     // An "explored" stop leaves at most isolated patches and pockets among its frontiers.
     let left = e["frontiers_left"].as_array().expect("the report lists the frontiers left");
     assert!(left.iter().all(|f| matches!(f["status"].as_str(), Some("isolated" | "pocket"))), "{e}");

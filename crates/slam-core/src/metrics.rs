@@ -53,6 +53,27 @@ pub fn trajectory_errors(estimate: &[Pose2], truth: &[Pose2], with_heading: bool
     }
 }
 
+/// The first step (counted from 1) from which the running ATE of `estimate` (the RMS position
+/// error over steps 1 to k) stays below that of `reference` up to the last step, both against
+/// `truth`: how long an estimate takes to be better than, say, dead reckoning for good. `None`
+/// when it is not below at the last step (or there are no steps). Ties count as not below.
+pub fn running_ate_below_from_step(estimate: &[Pose2], reference: &[Pose2], truth: &[Pose2]) -> Option<usize> {
+    let n = estimate.len().min(reference.len()).min(truth.len());
+    let (mut sum_e, mut sum_r) = (0.0, 0.0);
+    // Comparing sums of squares is comparing the running RMS: both divide by the same k.
+    let mut below_from = None;
+    for k in 0..n {
+        sum_e += estimate[k].distance_m(&truth[k]).powi(2);
+        sum_r += reference[k].distance_m(&truth[k]).powi(2);
+        if sum_e < sum_r {
+            below_from.get_or_insert(k + 1);
+        } else {
+            below_from = None;
+        }
+    }
+    below_from
+}
+
 /// Relative pose error over `delta` steps (TUM benchmark): RMS of the translation (metres) and
 /// rotation (radians) of `(truth_i^-1 truth_{i+d})^-1 (est_i^-1 est_{i+d})`. `None` when the
 /// trajectory is shorter than `delta + 1`.
@@ -139,5 +160,33 @@ mod tests {
         assert!((s.precision - 2.0 / 3.0).abs() < 1e-12);
         assert!((s.recall - 0.5).abs() < 1e-12);
         assert!((s.f1 - 2.0 * (2.0 / 3.0) * 0.5 / (2.0 / 3.0 + 0.5)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn running_ate_below_from_step_by_hand() {
+        let at = |x: f64| Pose2::new(x, 0.0, 0.0);
+        let truth = [at(0.0); 5];
+        // Position errors per step: estimate 0, 3, 1, 1, 1; reference 0, 1, 2, 2, 2. Sums of
+        // squares: estimate 0, 9, 10, 11, 12; reference 0, 1, 5, 9, 13. Below at step 5 only
+        // (step 1 is a tie).
+        let estimate = [at(0.0), at(3.0), at(1.0), at(-1.0), at(1.0)];
+        let reference = [at(0.0), at(1.0), at(2.0), at(2.0), at(-2.0)];
+        assert_eq!(running_ate_below_from_step(&estimate, &reference, &truth), Some(5));
+        // Below from the start: errors 0, 0.5, 1, 1, 1 against 0.5, 1, 2, 2, 2 (sums 0, 0.25,
+        // 1.25, 2.25, 3.25 against 0.25, 1.25, 5.25, 9.25, 13.25).
+        let close = [at(0.0), at(0.5), at(1.0), at(1.0), at(1.0)];
+        let reference = [at(0.5), at(1.0), at(2.0), at(2.0), at(2.0)];
+        assert_eq!(running_ate_below_from_step(&close, &reference, &truth), Some(1));
+        // The first estimate against it: below at step 1 (0 against 0.25), above from step 2 (9
+        // against 1.25), below again at step 5 (12 against 13.25).
+        assert_eq!(running_ate_below_from_step(&estimate, &reference, &truth), Some(5));
+        // Not below at the end: none. Nor with no steps.
+        assert_eq!(running_ate_below_from_step(&reference, &estimate, &truth), None);
+        assert_eq!(running_ate_below_from_step(&[], &[], &[]), None);
+        // Below, then above, then below again: from the last crossing.
+        let estimate = [at(1.0), at(0.0), at(5.0), at(0.0), at(0.0), at(0.0)];
+        let reference = [at(2.0), at(0.0), at(0.0), at(3.0), at(3.0), at(3.0)];
+        // Sums: estimate 1, 1, 26, 26, 26, 26; reference 4, 4, 4, 13, 22, 31.
+        assert_eq!(running_ate_below_from_step(&estimate, &reference, &[at(0.0); 6]), Some(6));
     }
 }
