@@ -85,11 +85,13 @@ pub fn evaluate<S: CrawlerSource>(
                 mse_y_m2: e.mse_y_m2,
                 heading_rmse_rad: e.heading_rmse_rad,
                 cumulative_error_m: e.cumulative_error_m,
+                // Counted over the steps with ground truth; reported as the run's step (from 1).
                 ate_below_dead_reckoning_from_step: running_ate_below_from_step(
                     &at_truth(&track.estimates),
                     &at_truth(&session.dead_reckoning),
                     &truth,
-                ),
+                )
+                .map(|k| with_truth[k - 1] + 1),
                 rpe1_m: rpe1.map(|r| r.0),
                 rpe1_rad: rpe1.map(|r| r.1),
                 rpe10_m: rpe10.map(|r| r.0),
@@ -173,4 +175,51 @@ pub fn score_map(map: &OccupancyGrid, world: &World, sensed_walls: &[(f64, f64)]
         (-1..=1).any(|dy| (-1..=1).any(|dx| map.is_occupied(Cell::new(c.ix + dx, c.iy + dy))))
     };
     map_score(&occupied_points(map), sensed_walls, truth_near, estimate_near)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::filter_spec::parse_filter_spec;
+    use crate::sim_source::SimSource;
+    use sim::{SimCrawler, SimCrawlerConfig, default_world};
+    use slam_core::{FilterConfig, MotionCommand};
+
+    /// `ate_below_dead_reckoning_from_step` is a step of the run: with the ground truth of the
+    /// first steps missing (a tracker that saw the robot late), the step counted over the steps
+    /// with truth is shifted by the steps without it.
+    #[test]
+    fn the_step_below_dead_reckoning_counts_the_runs_steps() {
+        let world = default_world();
+        let geometry = CrawlerGeometry::default();
+        let start = Pose2::new(1.0, 1.0, 0.0);
+        let crawler = SimCrawler::new(world.clone(), geometry, start, SimCrawlerConfig::default(), 3);
+        let spec = parse_filter_spec("likelihood-field:20", &FilterConfig::default()).unwrap();
+        let mut session = Session::start(SimSource::new(crawler), &[spec], 3).unwrap();
+        for k in 0..200 {
+            let turn = if k % 40 < 20 { 0.08 } else { -0.08 };
+            session.step(MotionCommand::new(0.02, 0.0, turn)).unwrap();
+        }
+        let options = EvaluationOptions { position_only_truth: true };
+        let full = evaluate(&session, "default", None, 3, &options).filters[0].ate_below_dead_reckoning_from_step;
+        // By hand over every step: the same definition as the metric.
+        let truth: Vec<Pose2> = session.observations.iter().map(|o| o.truth.unwrap()).collect();
+        let expected = running_ate_below_from_step(&session.filters[0].estimates, &session.dead_reckoning, &truth);
+        assert_eq!(full, expected);
+        let dr = trajectory_errors(&session.dead_reckoning, &truth, false).ate_rmse_m;
+        let lf = trajectory_errors(&session.filters[0].estimates, &truth, false).ate_rmse_m;
+        assert!(expected.is_some_and(|s| s > 1), "the case needs a crossing: {expected:?} {lf} {dr}");
+        // Without the truth of the first 10 steps: counted from step 11 on, reported as run steps.
+        for o in &mut session.observations[..10] {
+            o.truth = None;
+        }
+        let late = evaluate(&session, "default", None, 3, &options).filters[0].ate_below_dead_reckoning_from_step;
+        let counted = running_ate_below_from_step(
+            &session.filters[0].estimates[10..],
+            &session.dead_reckoning[10..],
+            &truth[10..],
+        );
+        assert!(counted.is_some(), "{counted:?}");
+        assert_eq!(late, counted.map(|k| k + 10));
+    }
 }

@@ -33,9 +33,9 @@ pub struct FilterReport {
     pub heading_rmse_rad: Option<f64>,
     /// Sum of the position errors over all steps, metres (the seed's cumulative error).
     pub cumulative_error_m: f64,
-    /// The first step (from 1) from which the running ATE, the RMS position error over the steps
-    /// so far, stays below dead reckoning's to the end of the run; `null` when it is not below at
-    /// the end, or without ground truth.
+    /// The first step of the run (from 1) from which the running ATE, the RMS position error over
+    /// the steps so far that have ground truth, stays below dead reckoning's to the end of the run;
+    /// `null` when it is not below at the end, or without ground truth.
     pub ate_below_dead_reckoning_from_step: Option<usize>,
     /// Relative pose error over 1 step, translation (m).
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -75,6 +75,7 @@ fn report_has_the_documented_fields_and_is_reproducible_across_thread_counts() {
         "mse_x_m2",
         "mse_y_m2",
         "heading_rmse_rad",
+        "ate_below_dead_reckoning_from_step",
         "map_f1",
         "imu_bias_rad_per_step",
         "ms_per_step",

@@ -56,7 +56,8 @@ pub fn trajectory_errors(estimate: &[Pose2], truth: &[Pose2], with_heading: bool
 /// The first step (counted from 1) from which the running ATE of `estimate` (the RMS position
 /// error over steps 1 to k) stays below that of `reference` up to the last step, both against
 /// `truth`: how long an estimate takes to be better than, say, dead reckoning for good. `None`
-/// when it is not below at the last step (or there are no steps). Ties count as not below.
+/// when it is not below at the last step (or there are no steps). Ties count as not below. Inputs
+/// of different lengths are compared over the shortest.
 pub fn running_ate_below_from_step(estimate: &[Pose2], reference: &[Pose2], truth: &[Pose2]) -> Option<usize> {
     let n = estimate.len().min(reference.len()).min(truth.len());
     let (mut sum_e, mut sum_r) = (0.0, 0.0);
