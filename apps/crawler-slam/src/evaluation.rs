@@ -61,13 +61,15 @@ pub fn evaluate<S: CrawlerSource>(
         Some(w) => reachable_free_points(w, &session.source.start_pose(), session.source.geometry().radius_m),
         None => Vec::new(),
     };
+    let dead_reckoning_at_truth = at_truth(&session.dead_reckoning);
     let filters = session
         .filters
         .iter()
         .map(|track| {
             let e = errors(&track.estimates);
+            let estimates_at_truth = at_truth(&track.estimates);
             // RPE needs the true heading to express relative motions; omitted without it.
-            let rpe = |d| relative_pose_error(&at_truth(&track.estimates), &truth, d).filter(|_| has_heading);
+            let rpe = |d| relative_pose_error(&estimates_at_truth, &truth, d).filter(|_| has_heading);
             let (rpe1, rpe10) = (rpe(1), rpe(10));
             let best_map = &track.filter.best_particle().map;
             let score = match world {
@@ -87,8 +89,8 @@ pub fn evaluate<S: CrawlerSource>(
                 cumulative_error_m: e.cumulative_error_m,
                 // Counted over the steps with ground truth; reported as the run's step (from 1).
                 ate_below_dead_reckoning_from_step: running_ate_below_from_step(
-                    &at_truth(&track.estimates),
-                    &at_truth(&session.dead_reckoning),
+                    &estimates_at_truth,
+                    &dead_reckoning_at_truth,
                     &truth,
                 )
                 .map(|k| with_truth[k - 1] + 1),
