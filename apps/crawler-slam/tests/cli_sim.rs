@@ -335,6 +335,51 @@ fn ate_below_dead_reckoning_from_step(run_dir: &std::path::Path) -> Option<usize
     from
 }
 
+/// Issue 5, check 2, as `docs/experiments.md` states it ("Walls that shadow the cone"): the Intel
+/// building, seed 1, the tight spec with a calibrated gyro and the shadow option, a budget of 60000
+/// steps. It stops "explored" (measured after 33665 steps, at 0.912), with no collision, an ATE
+/// below dead reckoning's (0.182 against 25.81 m) and a running ATE below it from step 500 on at
+/// the latest, as the multi-seed loop test has it (measured: from step 214; over the loop's 36
+/// seeds with the defaults, from steps 8 to 406). Ignored: it takes several minutes even optimised
+/// (`cargo test -p crawler-slam --test cli_sim -- --ignored issue_5_check_2`).
+#[test]
+#[ignore = "a 33665-step Intel exploration, several minutes; run with --ignored"]
+fn issue_5_check_2_intel_is_explored_to_90_percent() {
+    let intel = repo("../shared/worlds/intel.yaml");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let spec = "likelihood-field:100,imu.initial_bias_rad_per_step=0.000097,imu.yaw_sigma_rad=0.0003,\
+                motion.translation_sigma_per_m=0.05,motion.translation_sigma_floor_m=0.001,\
+                inverse_sonar.shadow_log_odds=3.4";
+    let r = report(
+        &[
+            "sim",
+            "--headless",
+            "--explore",
+            "--world",
+            intel.to_str().unwrap(),
+            "--steps",
+            "60000",
+            "--seed",
+            "1",
+            "--filter",
+            spec,
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        None,
+    );
+    let e = &r["exploration"];
+    assert!(e["stop_reason"].as_str().unwrap().starts_with("explored"), "{e}");
+    assert!(e["explored_fraction"].as_f64().unwrap() >= 0.9, "{e}");
+    assert_eq!(e["collisions"], 0, "{e}");
+    let f = &r["filters"][0];
+    assert!(f["ate_rmse_m"].as_f64().unwrap() < r["dead_reckoning"]["ate_rmse_m"].as_f64().unwrap(), "{r}");
+    let from_step = f["ate_below_dead_reckoning_from_step"].as_u64().expect("below at the end");
+    assert!(from_step <= 500, "{from_step}");
+    assert_eq!(ate_below_dead_reckoning_from_step(&out), Some(from_step as usize));
+}
+
 /// Issue 5, what holds today on the loop world, over seeds 1-8 (one run is a chaotic closed loop:
 /// any change of one command changes the rest of the run, so a single seed says little; measured
 /// over 36 seeds in `docs/experiments.md`): at most one of the runs uses up the 6000-step budget
