@@ -35,7 +35,8 @@ pub fn evaluate<S: CrawlerSource>(
     let at_truth =
         |poses: &[Pose2]| -> Vec<Pose2> { with_truth.iter().filter_map(|&i| poses.get(i).copied()).collect() };
     let has_heading = !options.position_only_truth;
-    let errors = |poses: &[Pose2]| {
+    // Errors of poses already taken at the steps with ground truth (`at_truth`).
+    let errors = |aligned: &[Pose2]| {
         if truth.is_empty() {
             // No ground truth: every trajectory metric is unknown (null in JSON), not zero.
             TrajectoryErrors {
@@ -47,10 +48,11 @@ pub fn evaluate<S: CrawlerSource>(
                 cumulative_error_m: f64::NAN,
             }
         } else {
-            trajectory_errors(&at_truth(poses), &truth, has_heading)
+            trajectory_errors(aligned, &truth, has_heading)
         }
     };
-    let dr = errors(&session.dead_reckoning);
+    let dead_reckoning_at_truth = at_truth(&session.dead_reckoning);
+    let dr = errors(&dead_reckoning_at_truth);
     let mut path = vec![session.source.start_pose()];
     path.extend_from_slice(&truth);
     let sensed: Vec<(f64, f64)> = match world {
@@ -61,13 +63,12 @@ pub fn evaluate<S: CrawlerSource>(
         Some(w) => reachable_free_points(w, &session.source.start_pose(), session.source.geometry().radius_m),
         None => Vec::new(),
     };
-    let dead_reckoning_at_truth = at_truth(&session.dead_reckoning);
     let filters = session
         .filters
         .iter()
         .map(|track| {
-            let e = errors(&track.estimates);
             let estimates_at_truth = at_truth(&track.estimates);
+            let e = errors(&estimates_at_truth);
             // RPE needs the true heading to express relative motions; omitted without it.
             let rpe = |d| relative_pose_error(&estimates_at_truth, &truth, d).filter(|_| has_heading);
             let (rpe1, rpe10) = (rpe(1), rpe(10));
